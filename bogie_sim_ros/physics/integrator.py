@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import JIT_ENABLED, njit
 from .adhesion import adhesion_after_step, adhesion_before_step
 from .linalg import gauss_solve
 from .model import (
@@ -421,6 +421,38 @@ def run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time,
     return done, status
 
 
+# --- the step loop called from Python ---------------------------------------------------------
+# numba resolves the type of every argument at every call from Python: for the ~70 arrays of
+# the namedtuples of run_fixed_steps that costs 12 us (measured: a compiled no-op taking
+# them, 3 us of which unboxing), against a step of 20-25 us. The arrays of a run are the
+# same from step to step (changed in place), so they are bound once into one structure
+# (a numba StructRef: what numba unboxes of it per call is one pointer, 0.7 us) and
+# run_fixed_steps is called on them from compiled code: the same kernel, the same arrays.
+if JIT_ENABLED:
+    from numba.core import types as _nb_types
+    from numba.experimental import structref as _structref
+
+    @_structref.register
+    class _StepArgsType(_nb_types.StructRef):
+        def preprocess_fields(self, fields):
+            return tuple((name, _nb_types.unliteral(typ)) for name, typ in fields)
+
+    class _StepArgs(_structref.StructRefProxy):
+        """The arguments of run_fixed_steps but the step count, length and time."""
+
+    _structref.define_proxy(_StepArgs, _StepArgsType,
+                            ['model', 'commands', 'state', 'work', 'plant', 'adhesion'])
+
+    @njit
+    def _bind_step_args(model, commands, state, work, plant, adhesion):
+        return _StepArgs(model, commands, state, work, plant, adhesion)
+
+    @njit
+    def _run_bound(nsteps, order, h, args, time):
+        return run_fixed_steps(nsteps, order, h, args.model, args.commands, args.state,
+                               args.work, args.plant, time, args.adhesion)
+
+
 class _Base:
     def __init__(self, model):
         self.model = model
@@ -440,6 +472,20 @@ class FixedStepIntegrator(_Base):
         self.dt = float(dt)
         self.order = int(order)
         self.plant = plant      # PlantData (plant.py), run at the loop's add-on points
+        self._bound = None      # (state, commands, adhesion, their _StepArgs)
+
+    def _run(self, nsteps, state, commands, time, adhesion):
+        """run_fixed_steps on these arrays, bound once per (state, commands, adhesion)."""
+        if not JIT_ENABLED:
+            return run_fixed_steps(nsteps, self.order, self.dt, self.model.data, commands,
+                                   state, self.work, self.plant, time, adhesion)
+        b = self._bound
+        if b is None or b[0] is not state or b[1] is not commands or b[2] is not adhesion:
+            # namedtuples are immutable: the same objects hold the same arrays
+            b = self._bound = (state, commands, adhesion,
+                               _bind_step_args(self.model.data, commands, state, self.work,
+                                               self.plant, adhesion))
+        return _run_bound(int(nsteps), self.order, self.dt, b[3], float(time))
 
     def step(self, state, commands, time, adhesion):
         """Advance ``state`` in place by one step from ``time`` (s of the run), with the
@@ -448,15 +494,13 @@ class FixedStepIntegrator(_Base):
         Through the same compiled loop as :meth:`run`: one compiled entry point is loaded
         (numba keeps each one's machine code in memory).
         """
-        _, st = run_fixed_steps(1, self.order, self.dt, self.model.data, commands, state,
-                                self.work, self.plant, time, adhesion)
+        _, st = self._run(1, state, commands, time, adhesion)
         self.nstep += 1
         return st
 
     def run(self, state, commands, nsteps, time, adhesion):
         """Advance by ``nsteps`` steps in one compiled loop; returns (steps done, status)."""
-        done, st = run_fixed_steps(nsteps, self.order, self.dt, self.model.data, commands,
-                                   state, self.work, self.plant, time, adhesion)
+        done, st = self._run(nsteps, state, commands, time, adhesion)
         self.nstep += done
         return done, st
 
