@@ -520,6 +520,27 @@ def solve_kernel(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, split, out)
 
 
 # bicubic Hermite table look-up --------------------------------------------------------------
+@njit(inline='always')
+def _cell_sum(data, k0, k1, u0, du0, u1, du1, v0, dv0, v1, dv1):
+    """The bicubic Hermite sum over the four corners of one cell of one field.
+
+    Corner (0, 0) at ``data[k0]``, (1, 0) at ``data[k1]``, the (., 1) corners one node
+    (``_N_NODE`` values) further; each corner reads the slopes its own cell uses (``K_DY + a``,
+    ``K_DPSI + b``, ``K_DYPSI + 2 a + b``). ``u0, du0, u1, du1``: the y basis functions (or a
+    derivative of them) of the values and slopes at the lower and upper y node, the slope
+    ones times dy; ``v0, dv0, v1, dv1`` likewise in yaw.
+    """
+    n = _N_NODE
+    return (u0 * (v0 * data[k0] + dv0 * data[k0 + K_DPSI]
+                  + v1 * data[k0 + n] + dv1 * data[k0 + n + K_DPSI + 1])
+            + du0 * (v0 * data[k0 + K_DY] + dv0 * data[k0 + K_DYPSI]
+                     + v1 * data[k0 + n + K_DY] + dv1 * data[k0 + n + K_DYPSI + 1])
+            + u1 * (v0 * data[k1] + dv0 * data[k1 + K_DPSI]
+                    + v1 * data[k1 + n] + dv1 * data[k1 + n + K_DPSI + 1])
+            + du1 * (v0 * data[k1 + K_DY + 1] + dv0 * data[k1 + K_DYPSI + 2]
+                     + v1 * data[k1 + n + K_DY + 1] + dv1 * data[k1 + n + K_DYPSI + 3]))
+
+
 @njit
 def table_lookup_kernel(y, psi, y0, dy, ny, psi0, dpsi, npsi, data, values, dz, droll):
     """Interpolate every field at (y, psi); the njit kernel behind :meth:`ContactTable.lookup`.
@@ -570,57 +591,41 @@ def table_lookup_kernel(y, psi, y0, dy, ny, psi0, dpsi, npsi, data, values, dz, 
     if j > npsi - 2:
         j = npsi - 2
     v = fj - j
-    # Hermite basis on [0, 1] and derivatives: a[q][0..2] = value, d/du, d2/du2
-    au = np.empty((4, 3))
-    av = np.empty((4, 3))
-    for arr, t in ((au, u), (av, v)):
-        t2 = t * t
-        t3 = t2 * t
-        arr[0, 0] = 2 * t3 - 3 * t2 + 1
-        arr[0, 1] = 6 * t2 - 6 * t
-        arr[0, 2] = 12 * t - 6
-        arr[1, 0] = t3 - 2 * t2 + t
-        arr[1, 1] = 3 * t2 - 4 * t + 1
-        arr[1, 2] = 6 * t - 4
-        arr[2, 0] = -2 * t3 + 3 * t2
-        arr[2, 1] = -6 * t2 + 6 * t
-        arr[2, 2] = -12 * t + 6
-        arr[3, 0] = t3 - t2
-        arr[3, 1] = 3 * t2 - 2 * t
-        arr[3, 2] = 6 * t - 2
+    # cubic Hermite basis on [0, 1]: the functions of the value at 0, of the slope at 0, of the
+    # value at 1 and of the slope at 1 (the slope functions times the cell size, as the node
+    # data hold slopes per m and per rad), then their first and second derivatives per unit
+    # u (v). Scalars, and each field one 16-term sum (:func:`_cell_sum`): 0.5 us a look-up
+    # instead of 1.1 us with the basis in small arrays (benchmarks/step_pieces.py).
+    u2 = u * u
+    v2 = v * v
+    a0, b0 = 2.0 * u2 * u - 3.0 * u2 + 1.0, (u2 * u - 2.0 * u2 + u) * dy
+    a1, b1 = -2.0 * u2 * u + 3.0 * u2, (u2 * u - u2) * dy
+    c0, d0 = 2.0 * v2 * v - 3.0 * v2 + 1.0, (v2 * v - 2.0 * v2 + v) * dpsi
+    c1, d1 = -2.0 * v2 * v + 3.0 * v2, (v2 * v - v2) * dpsi
     s_f = ny * npsi * _N_NODE
+    first = (i * npsi + j) * _N_NODE     # corner (0, 0) of the cell in field 0
+    row = npsi * _N_NODE                 # from corner (0, b) to (1, b)
     # every field the caller asks for: the model appends its own fields to the geometry ones
     for f in range(values.shape[0]):
-        acc = 0.0
-        for a in range(2):
-            for b in range(2):
-                idx = f * s_f + ((i + a) * npsi + (j + b)) * _N_NODE
-                acc += (data[idx] * au[2 * a, 0] * av[2 * b, 0]
-                        + data[idx + K_DY + a] * dy * au[2 * a + 1, 0] * av[2 * b, 0]
-                        + data[idx + K_DPSI + b] * dpsi * au[2 * a, 0] * av[2 * b + 1, 0]
-                        + data[idx + K_DYPSI + 2 * a + b] * dy * dpsi * au[2 * a + 1, 0]
-                        * av[2 * b + 1, 0])
-        values[f] = acc
+        k0 = f * s_f + first
+        values[f] = _cell_sum(data, k0, k0 + row, a0, b0, a1, b1, c0, d0, c1, d1)
+    # d/du, d2/du2 (and likewise v) of the basis
+    ua0, ub0 = 6.0 * u2 - 6.0 * u, (3.0 * u2 - 4.0 * u + 1.0) * dy
+    ua1, ub1 = -6.0 * u2 + 6.0 * u, (3.0 * u2 - 2.0 * u) * dy
+    uc0, ud0 = 12.0 * u - 6.0, (6.0 * u - 4.0) * dy
+    uc1, ud1 = -12.0 * u + 6.0, (6.0 * u - 2.0) * dy
+    va0, vb0 = 6.0 * v2 - 6.0 * v, (3.0 * v2 - 4.0 * v + 1.0) * dpsi
+    va1, vb1 = -6.0 * v2 + 6.0 * v, (3.0 * v2 - 2.0 * v) * dpsi
+    vc0, vd0 = 12.0 * v - 6.0, (6.0 * v - 4.0) * dpsi
+    vc1, vd1 = -12.0 * v + 6.0, (6.0 * v - 2.0) * dpsi
     for f, d in ((F_Z, dz), (F_ROLL, droll)):
-        for q in range(5):
-            d[q] = 0.0
-        for a in range(2):
-            for b in range(2):
-                idx = f * s_f + ((i + a) * npsi + (j + b)) * _N_NODE
-                c0 = data[idx]
-                c1 = data[idx + K_DY + a] * dy
-                c2 = data[idx + K_DPSI + b] * dpsi
-                c3 = data[idx + K_DYPSI + 2 * a + b] * dy * dpsi
-                for q, (pu, pv) in enumerate(((1, 0), (0, 1), (2, 0), (1, 1), (0, 2))):
-                    d[q] += (c0 * au[2 * a, pu] * av[2 * b, pv]
-                             + c1 * au[2 * a + 1, pu] * av[2 * b, pv]
-                             + c2 * au[2 * a, pu] * av[2 * b + 1, pv]
-                             + c3 * au[2 * a + 1, pu] * av[2 * b + 1, pv])
-        d[0] /= dy
-        d[1] /= dpsi
-        d[2] /= dy * dy
-        d[3] /= dy * dpsi
-        d[4] /= dpsi * dpsi
+        k0 = f * s_f + first
+        k1 = k0 + row
+        d[0] = _cell_sum(data, k0, k1, ua0, ub0, ua1, ub1, c0, d0, c1, d1) / dy
+        d[1] = _cell_sum(data, k0, k1, a0, b0, a1, b1, va0, vb0, va1, vb1) / dpsi
+        d[2] = _cell_sum(data, k0, k1, uc0, ud0, uc1, ud1, c0, d0, c1, d1) / (dy * dy)
+        d[3] = _cell_sum(data, k0, k1, ua0, ub0, ua1, ub1, va0, vb0, va1, vb1) / (dy * dpsi)
+        d[4] = _cell_sum(data, k0, k1, a0, b0, a1, b1, vc0, vd0, vc1, vd1) / (dpsi * dpsi)
     return flag
 
 
