@@ -781,10 +781,15 @@ def spring_damper(k, model, q, u, work):
 
 @njit(inline='always')
 def _zero_work(work):
+    # M, D and K are block diagonal (6x6 per body: inertia, the yaw restraint and the contacts
+    # act within a body; the suspension is explicit, in Q): only the blocks are ever written,
+    # the rest stays the zero of new_work, so only the blocks are cleared (a four-axle
+    # vehicle's 42 x 42 matrices were cleared whole twice a step: 0.62 -> 0.29 us)
     n = work.M.shape[0]
     for i in range(n):
         work.Q[i] = 0.0
-        for j in range(n):
+        o = NQB * (i // NQB)
+        for j in range(o, o + NQB):
             work.M[i, j] = 0.0
             work.D[i, j] = 0.0
             work.K[i, j] = 0.0
