@@ -49,7 +49,7 @@ from .model import (
 )
 from .plant import plant_after_step, plant_before_step
 
-__all__ = ['FixedStepIntegrator', 'AdaptiveIntegrator', 'run_fixed_steps',
+__all__ = ['FixedStepIntegrator', 'AdaptiveIntegrator', 'run_fixed_steps', 'run_fixed_steps_bound',
            'semi_implicit_step', 'extrapolated_step']
 
 # projected Gauss-Seidel sweeps of the brakes' friction problem (coupled only through the
@@ -451,6 +451,20 @@ if JIT_ENABLED:
     def _run_bound(nsteps, order, h, args, time):
         return run_fixed_steps(nsteps, order, h, args.model, args.commands, args.state,
                                args.work, args.plant, time, args.adhesion)
+
+
+def run_fixed_steps_bound(nsteps, order, h, model, commands, state, work, plant, time,
+                          adhesion):
+    """Call :func:`run_fixed_steps` from Python through the bound entry point.
+
+    The one the fixed-step integrator uses: one compiled entry point is loaded, not two
+    (each holds its own copy of the machine code).
+    """
+    if not JIT_ENABLED:
+        return run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time,
+                               adhesion)
+    args = _bind_step_args(model, commands, state, work, plant, adhesion)
+    return _run_bound(int(nsteps), int(order), float(h), args, float(time))
 
 
 class _Base:

@@ -18,7 +18,7 @@ from . import model as mdl
 from .adhesion import RailAdhesion, adhesion_after_step, adhesion_before_step
 from .brake import brake_torque_from_shoe_force, shoe_friction_karwatzki
 from .errors import ConfigError, SimulationError
-from .integrator import AdaptiveIntegrator, FixedStepIntegrator, run_fixed_steps
+from .integrator import AdaptiveIntegrator, FixedStepIntegrator, run_fixed_steps_bound
 from .model import Model, copy_state
 from .params import PARAMETERS, load_params_file, resolve_params, validate_value
 from .plant import Plant
@@ -192,9 +192,9 @@ class Simulation:
         for _ in range(3):
             s = copy_state(self.state)
             s.tread_normal_loads[:] = loads
-            run_fixed_steps(1, 1, 1e-9, self.model.data, self.commands, s,
-                            self._integrator.work, self.plant.data, 0.0,
-                            self.adhesion.data_off)
+            run_fixed_steps_bound(1, 1, 1e-9, self.model.data, self.commands, s,
+                                  self._integrator.work, self.plant.data, 0.0,
+                                  self.adhesion.data_off)
             loads[:] = s.tread_normal_loads
         self.state.tread_normal_loads[:] = loads
         self.state.out[:] = s.out
