@@ -22,3 +22,10 @@ TABLE_Y_MAX = 0.015
 TABLE_N_Y = 301
 TABLE_YAW_MAX = 0.080
 TABLE_N_YAW = 17
+
+#: Largest brake shoe force a command may ask for, N (Simulation.set_brake_shoe_force and the
+#: node's ``wheelset_<i>/brake_shoe_force``). No parameter carries a shoe force, so the schema
+#: has no entry to take it from: the shoe force that gives the brake torque limit at the lowest
+#: shoe friction and the largest wheel radius would be far above any brake; 1 MN bounds a brake
+#: cylinder's output.
+MAX_BRAKE_SHOE_FORCE = 1e6

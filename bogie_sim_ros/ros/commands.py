@@ -13,15 +13,12 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Float64
 
+from ..physics.constants import MAX_BRAKE_SHOE_FORCE
 from ..physics.params import PARAMETERS
 from ..ros_util import COMMAND_QOS
 
 __all__ = ['COMMAND_LIMITS', 'COMMANDS', 'NO_EVENTS', 'CommandIntake', 'PolledGroup']
 
-#: Largest brake shoe force a command may ask for, N (the limit of
-#: ``Simulation.set_brake_shoe_force``; no parameter carries a shoe force, so the schema has no
-#: entry to take it from).
-MAX_BRAKE_SHOE_FORCE = 1e6
 
 #: Admissible command values (SI). They are the parameter ranges of the same quantities
 #: (physics/params.py), so a command can never ask for more than a parameter file could.

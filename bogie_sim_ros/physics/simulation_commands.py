@@ -1,0 +1,228 @@
+"""The command side of :class:`~.simulation.Simulation`: setters with their checks, and the
+schedule that turns held commands, scheduled brake events and lateral pulses into the kernel's
+``Commands`` arrays before a step.
+
+The limits are those of the parameters that schedule the same commands (one place each:
+physics/params.py); a refused value raises ValueError and the previous command stays.
+"""
+import math
+
+import numpy as np
+
+from . import model as mdl
+from .brake import brake_torque_from_shoe_force, shoe_friction_karwatzki
+from .constants import MAX_BRAKE_SHOE_FORCE
+from .params import PARAMETERS
+
+__all__ = ['CommandSetters']
+
+# Command limits: those of the parameters that schedule the same commands (one place each).
+_MAX_BRAKE_TORQUE = PARAMETERS['brake_schedule.torques'].max            # N m
+_LATERAL_FORCE_RANGE = (PARAMETERS['disturbance.lateral_force'].min,
+                        PARAMETERS['disturbance.lateral_force'].max)     # N
+_MU_RANGE = (PARAMETERS['friction_coefficient'].min, PARAMETERS['friction_coefficient'].max)
+
+
+class CommandSetters:
+    """Command setters and the command schedule of :class:`~.simulation.Simulation` (a mixin).
+
+    It works on the run state that ``Simulation._init_run`` creates: ``_brake_torque``,
+    ``_shoe_force`` (< 0: the brake is given as a torque), ``_traction``, ``_lateral_held``
+    (one value per wheelset), ``_pulses`` [(t_start, t_end, wheelset, force)], ``_schedule``
+    [(time, wheelset, value)], ``_fault_time``, and on ``commands``, ``plant``, ``adhesion``,
+    ``params``, ``state``.
+    """
+
+    def _init_commands(self):
+        """Commands cleared, the parameters' schedule and disturbance pulse loaded (start and
+        :meth:`~.simulation.Simulation.reset`)."""
+        p = self.params
+        nw = self.num_wheelsets
+        self._brake_torque = np.zeros(nw)
+        self._shoe_force = np.full(nw, -1.0)  # < 0: brake given as torque
+        self._traction = np.zeros(nw)
+        self._lateral_held = np.zeros(nw)
+        self._pulses = []  # (t_start, t_end, wheelset, force)
+        if p['disturbance.time'] >= 0.0 and p['disturbance.lateral_force'] != 0.0:
+            t0 = p['disturbance.time']
+            self._pulses.append((t0, t0 + p['disturbance.duration'], p['disturbance.wheelset'],
+                                 p['disturbance.lateral_force']))
+        # scheduled torques, or pressure demands for a pneumatic brake (brake_actuator.py)
+        values = p['brake_schedule.pressures' if self.plant.pneumatic
+                   else 'brake_schedule.torques']
+        events = sorted(zip(p['brake_schedule.times'], p['brake_schedule.wheelsets'], values,
+                            strict=True))
+        self._schedule = list(events)
+        self._fault_time = p['fault_injection_time']   # testing aid; < 0: off
+
+    def _check_ws(self, i):
+        if not (isinstance(i, (int, np.integer)) and 0 <= i < self.num_wheelsets):
+            raise ValueError(f'no wheelset {i!r} (model has {self.num_wheelsets})')
+
+    @staticmethod
+    def _finite(name, value, lo=None, hi=None):
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f'{name}: {value} is not finite')
+        if lo is not None and value < lo:
+            raise ValueError(f'{name}: {value} is below {lo}')
+        if hi is not None and value > hi:
+            raise ValueError(f'{name}: {value} is above {hi}')
+        return value
+
+    def _torque_actuated(self, what, value):
+        """A torque or shoe-force command on a pneumatic brake: 0 is accepted (nothing to
+        release: the cylinder makes the torque), anything else is refused."""
+        if self.plant.pneumatic and value != 0.0:
+            raise ValueError(f"{what}: the brake actuator is 'pneumatic' (give a pressure "
+                             'demand: set_brake_pressure_demand)')
+
+    def set_brake_torque(self, i, torque):
+        """Brake torque magnitude on wheelset i (N m, >= 0); it opposes the rotation
+        (brake.actuator 'torque')."""
+        self._check_ws(i)
+        value = self._finite('brake torque', torque, 0.0, _MAX_BRAKE_TORQUE)
+        self._torque_actuated('brake torque', value)
+        self._brake_torque[i] = value
+        self._shoe_force[i] = -1.0
+
+    def set_brake_shoe_force(self, i, force):
+        """Brake shoe force F_B on wheelset i (N, >= 0); torque by the paper's Eq. 1
+        (brake.actuator 'torque')."""
+        self._check_ws(i)
+        value = self._finite('brake shoe force', force, 0.0, MAX_BRAKE_SHOE_FORCE)
+        self._torque_actuated('brake shoe force', value)
+        self._shoe_force[i] = value
+
+    def set_brake_pressure_demand(self, i, pressure):
+        """Brake cylinder pressure demand of wheelset i (Pa gauge, 0 <= p <=
+        brake.supply_pressure; brake.actuator 'pneumatic'). The cylinder follows it through
+        its dead time and fill / vent dynamics unless a valve is energised."""
+        self.plant.actuators.set_pressure_demand(i, pressure)
+
+    def set_hold_valve(self, i, on):
+        """Energise (True) or release the hold valve of wheelset i: the inlet closes and the
+        cylinder pressure stays (brake.actuator 'pneumatic')."""
+        self.plant.actuators.set_hold_valve(i, on)
+
+    def set_dump_valve(self, i, on):
+        """Energise (True) or release the dump valve of wheelset i: the cylinder vents to
+        atmosphere whatever the demand (brake.actuator 'pneumatic')."""
+        self.plant.actuators.set_dump_valve(i, on)
+
+    def release_brakes(self):
+        """Every brake command to zero, whatever the actuator (torques and shoe forces; or
+        pressure demands, with the valves released): what a watchdog does."""
+        self._brake_torque[:] = 0.0
+        self._shoe_force[:] = -1.0
+        if self.plant.pneumatic:
+            for i in range(self.num_wheelsets):
+                self.plant.actuators.set_pressure_demand(i, 0.0)
+                self.plant.actuators.set_hold_valve(i, False)
+                self.plant.actuators.set_dump_valve(i, False)
+
+    def set_sensor_dropout(self, i, on):
+        """Testing aid: wheelset i's speed sensor signal lost (True) or back (False)."""
+        self.plant.sensors.set_dropout(i, on)
+
+    def set_traction_torque(self, i, torque):
+        """Traction torque on wheelset i (N m, signed; positive drives forward)."""
+        self._check_ws(i)
+        self._traction[i] = self._finite('traction torque', torque, -_MAX_BRAKE_TORQUE,
+                                         _MAX_BRAKE_TORQUE)
+
+    def set_lateral_force(self, i, force):
+        """External lateral force on wheelset i (N, + = left), held until changed."""
+        self._check_ws(i)
+        self._lateral_held[i] = self._finite('lateral force', force, *_LATERAL_FORCE_RANGE)
+
+    def apply_lateral_force(self, i, force, duration):
+        """Lateral force pulse on wheelset i (N) from now for ``duration`` seconds."""
+        self._check_ws(i)
+        force = self._finite('lateral force', force, *_LATERAL_FORCE_RANGE)
+        duration = self._finite('duration', duration, 0.0)
+        t = self._local_time
+        self._pulses.append((t, t + duration, i, force))
+
+    def set_friction_coefficient(self, mu, wheelset=None):
+        """Wheel-rail friction coefficient (mu0): one value for all wheelsets or for
+        ``wheelset``, or a sequence with one value per wheelset. It is a parameter, not a
+        command: :meth:`reset` keeps it."""
+        if wheelset is None and isinstance(mu, (list, tuple, np.ndarray)):
+            values = [self._finite('friction coefficient', v, *_MU_RANGE) for v in mu]
+            if len(values) not in (1, self.num_wheelsets):
+                raise ValueError(f'friction coefficient: give 1 or {self.num_wheelsets} values')
+            self._mu[:] = values if len(values) > 1 else values[0]
+        else:
+            value = self._finite('friction coefficient', mu, *_MU_RANGE)
+            if wheelset is None:
+                self._mu[:] = value
+            else:
+                self._check_ws(wheelset)
+                self._mu[wheelset] = value
+        self.params['friction_coefficient'] = [float(v) for v in self._mu]
+        self.commands.friction_coefficient[:] = self._mu[:, None]
+        self.adhesion.base_mu[:] = self._mu
+        self.adhesion.override_schedule(self._local_time)   # the latest change wins
+
+    def set_adhesion_parameters(self, changes):
+        """Change adhesion zones or the cleaning energy while running: ``changes`` maps
+        names of :data:`.adhesion.RUNTIME_PARAMETERS` to values, checked together with the
+        rest (ConfigError, one line: nothing changes). The rails start uncleaned."""
+        self.adhesion, accepted = self.adhesion.with_changes(self.params, changes)
+        self.params.update(accepted)
+
+    def inject_fault(self):
+        """Testing aid: make the state non-finite, so the next step halts with a
+        SimulationError (parameter ``fault_injection``); :meth:`reset` recovers."""
+        self.state.u[mdl.IX] = math.nan
+
+
+    def _apply_commands(self, t):
+        """Scheduled events and pulses due at local time t -> kernel command arrays."""
+        if 0.0 <= self._fault_time <= t + 1e-12:
+            self._fault_time = -1.0
+            self.inject_fault()
+        while self._schedule and self._schedule[0][0] <= t + 1e-12:
+            _, w, value = self._schedule.pop(0)
+            targets = range(self.num_wheelsets) if w < 0 else [w]
+            for k in targets:
+                if self.plant.pneumatic:
+                    self.plant.actuators.set_pressure_demand(k, value)
+                else:
+                    self._brake_torque[k] = value
+                    self._shoe_force[k] = -1.0
+        c = self.commands
+        c.traction_torque[:] = self._traction
+        c.lateral_force[:] = self._lateral_held
+        # drop pulses that are over: a long run with many pulses must not slow down or grow
+        self._pulses = [pl for pl in self._pulses if t + 1e-12 < pl[1]]
+        for (t0, t1, w, f) in self._pulses:
+            if t0 <= t + 1e-12 < t1:
+                c.lateral_force[w] += f
+        for i in range(self.num_wheelsets):
+            if self._shoe_force[i] >= 0.0:
+                c.brake_torque[i] = self._shoe_torque(i, self._shoe_force[i])
+            else:
+                c.brake_torque[i] = self._brake_torque[i]
+
+    def _shoe_torque(self, i, force):
+        p = self.params
+        if p['brake.shoe_friction_law'] == 'karwatzki':
+            speed = abs(self.state.u[mdl.NQB * i + mdl.IX])
+            mu_b = shoe_friction_karwatzki(force, speed)
+        else:
+            mu_b = p['brake.shoe_friction']
+        return brake_torque_from_shoe_force(force, mu_b, p['wheel_radius'])
+
+    def _next_event_steps(self):
+        """Steps until the next scheduled change (brake event or pulse edge)."""
+        t = self._local_time
+        edges = [e[0] for e in self._schedule] + [self._fault_time]
+        for (t0, t1, _, _) in self._pulses:
+            edges += [t0, t1]
+        ahead = [e for e in edges if e > t + 1e-12]
+        if not ahead:
+            return None
+        return max(1, int(math.ceil((min(ahead) - t) / self.dt - 1e-9)))
+

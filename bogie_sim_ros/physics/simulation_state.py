@@ -1,0 +1,163 @@
+"""The state side of :class:`~.simulation.Simulation`: the snapshots it gives
+(:class:`WheelsetState`, :class:`BodyState`) and the accessors that build them from the state
+vectors and the per-wheelset outputs (``State.out``, slots ``model.O_*``).
+
+Everything is SI, in the track frame (x forward, y left, z up).
+"""
+from dataclasses import dataclass
+
+from . import model as mdl
+
+__all__ = ['BodyState', 'StateAccess', 'WheelsetState']
+
+
+@dataclass
+class WheelsetState:
+    """Snapshot of one wheelset (SI units, track frame; pairs are (left, right))."""
+
+    index: int
+    speed: float
+    angular_velocity: float
+    lateral_displacement: float
+    yaw: float
+    distance: float
+    position: tuple
+    orientation: tuple
+    velocity: tuple
+    angular_rates: tuple
+    spin_angle: float
+    normal_loads: tuple
+    longitudinal_creep_forces: tuple
+    lateral_creep_forces: tuple
+    flange_forces: tuple
+    flange_contact: tuple
+    flange_gaps: tuple
+    contact_forces: tuple
+    rolling_radii: tuple
+    contact_angles: tuple
+    creepages: tuple
+    brake_torque: float
+    brake_torque_command: float
+    traction_torque: float
+    slip_ratio: float
+    skid: bool
+    friction_coefficients: tuple = (0.0, 0.0)
+    frictional_power: tuple = (0.0, 0.0)
+    contact_track_x: tuple = (0.0, 0.0)
+    # the WSP plant (brake_actuator.py, speed_sensor.py)
+    brake_cylinder_pressure: float = 0.0   # Pa gauge (0 with brake.actuator 'torque')
+    brake_air_used: float = 0.0            # m^3 free air (101 325 Pa) since start / reset
+    sensor_angular_velocity: float = 0.0   # rad/s, the tooth-wheel sensor's last sample
+    sensor_pulse_count: int = 0            # cumulative sensor edges at the last sample
+
+
+@dataclass
+class BodyState:
+    """Snapshot of a rigid body other than a wheelset (frame, bogie frame, car body): SI units,
+    track frame. ``orientation`` = (roll, pitch, yaw) of ``R = Rz(yaw) Rx(roll) Ry(pitch)``
+    (the wheelsets' convention); ``angular_rates`` are their time derivatives."""
+
+    name: str
+    position: tuple
+    orientation: tuple
+    velocity: tuple
+    angular_rates: tuple
+
+
+class StateAccess:
+    """Snapshots of the state of :class:`~.simulation.Simulation` (a mixin): it reads
+    ``state``, ``model``, ``commands``, ``plant``, ``params``, ``x0`` and ``_traction``."""
+
+    @property
+    def wheelsets(self):
+        """List of :class:`WheelsetState` snapshots, index 0 = leading wheelset."""
+        return [self._wheelset_state(i) for i in range(self.num_wheelsets)]
+
+    def _wheelset_state(self, i):
+        q, u, o = self.state.q, self.state.u, self.state.out[i]
+        b = mdl.NQB * i
+        pair = lambda k: (float(o[k]), float(o[k + 1]))  # noqa: E731
+        V = float(u[b + mdl.IX])
+        slip = float(o[mdl.O_SLIP])
+        nf = pair(mdl.O_NF)
+        x_origin = float(self.model.P[mdl.P_XORIGIN])   # track x = 0: wheelset 0's start
+        return WheelsetState(
+            index=i,
+            speed=V,
+            angular_velocity=float(u[b + mdl.ISPIN]),
+            # from the (possibly shifted) track centreline, as DESIGN.md defines it
+            lateral_displacement=float(q[b + mdl.IY]
+                                       - mdl.track_shift(q[b + mdl.IX], self.model.P)[0]),
+            yaw=float(q[b + mdl.IYAW]),
+            distance=float(q[b + mdl.IX] - self.x0[i]),
+            position=tuple(float(v) for v in q[b:b + 3]),
+            orientation=(float(q[b + mdl.IROLL]), float(q[b + mdl.ISPIN]),
+                         float(q[b + mdl.IYAW])),
+            velocity=tuple(float(v) for v in u[b:b + 3]),
+            angular_rates=(float(u[b + mdl.IROLL]), float(u[b + mdl.ISPIN]),
+                           float(u[b + mdl.IYAW])),
+            spin_angle=float(q[b + mdl.ISPIN]),
+            normal_loads=pair(mdl.O_N),
+            longitudinal_creep_forces=pair(mdl.O_FX),
+            lateral_creep_forces=pair(mdl.O_FY),
+            flange_forces=nf,
+            flange_contact=(nf[0] > 0.0, nf[1] > 0.0),
+            flange_gaps=pair(mdl.O_GAP),
+            contact_forces=(tuple(float(v) for v in o[mdl.O_FVEC:mdl.O_FVEC + 3]),
+                            tuple(float(v) for v in o[mdl.O_FVEC + 3:mdl.O_FVEC + 6])),
+            rolling_radii=pair(mdl.O_R),
+            contact_angles=pair(mdl.O_DELTA),
+            creepages=(tuple(float(v) for v in o[mdl.O_XI:mdl.O_XI + 3]),
+                       tuple(float(v) for v in o[mdl.O_XI + 3:mdl.O_XI + 6])),
+            brake_torque=float(o[mdl.O_TB]),
+            brake_torque_command=float(self.commands.brake_torque[i]),
+            traction_torque=float(self._traction[i]),
+            slip_ratio=slip,
+            skid=bool(slip > self.params['skid_slip_threshold']
+                      and V > self.params['adhesion.reference_speed_min']),
+            friction_coefficients=pair(mdl.O_MU),
+            frictional_power=pair(mdl.O_POWER),
+            contact_track_x=(float(o[mdl.O_TRACK_X]) - x_origin,
+                             float(o[mdl.O_TRACK_X + 1]) - x_origin),
+            **self.plant.wheelset_outputs(i),
+        )
+
+    def body_state(self, name):
+        """:class:`BodyState` of the body called ``name`` (``frame``, ``bogie_<j>``,
+        ``car_body``; see ``model.body_names``)."""
+        b = mdl.NQB * self.model.body_index(name)
+        q, u = self.state.q, self.state.u
+        return BodyState(name=name,
+                         position=tuple(float(v) for v in q[b:b + 3]),
+                         orientation=(float(q[b + mdl.IROLL]), float(q[b + mdl.ISPIN]),
+                                      float(q[b + mdl.IYAW])),
+                         velocity=tuple(float(v) for v in u[b:b + 3]),
+                         angular_rates=(float(u[b + mdl.IROLL]), float(u[b + mdl.ISPIN]),
+                                        float(u[b + mdl.IYAW])))
+
+    @property
+    def bogies(self):
+        """Bogie frames of the four-axle vehicle (index 0 = leading), :class:`BodyState`;
+        empty for the paper's models (their bogie is ``body_state('frame')``)."""
+        return [self.body_state(n) for n in self.model.body_names if n.startswith('bogie_')]
+
+    @property
+    def car_body(self):
+        """The car body of the four-axle vehicle (:class:`BodyState`), None otherwise."""
+        return self.body_state('car_body') if 'car_body' in self.model.body_names else None
+
+    def _sprung_body(self):
+        names = self.model.body_names
+        return 'car_body' if 'car_body' in names else 'frame'
+
+    def frame_lateral_displacement(self):
+        """Lateral displacement of the frame (the sprung mass; the car body of the four-axle
+        vehicle) from the track centreline, m."""
+        q, _ = self.frame_state()
+        return float(q[mdl.IY] - mdl.track_shift(q[mdl.IX], self.model.P)[0])
+
+    def frame_state(self):
+        """Position and velocity of the frame (the sprung mass; the car body of the four-axle
+        vehicle): (q[6], u[6])."""
+        b = mdl.NQB * self.model.body_index(self._sprung_body())
+        return self.state.q[b:b + 6].copy(), self.state.u[b:b + 6].copy()
