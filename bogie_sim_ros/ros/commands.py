@@ -1,11 +1,14 @@
 """Command intake: the node's command subscriptions, polled by the physics thread.
 
-Commands are ``std_msgs/Float64`` on ``wheelset_<i>/<command>``. A valid value becomes the
-"last valid" command of its topic and is handed to the simulation before the next physics step;
-a bad one (not finite, out of range) is refused with a rate-limited warning naming the topic,
-and the last valid value stays.
+Commands are std_msgs values on ``wheelset_<i>/<command>``, each described by a
+:class:`CommandSpec` (the torque and force commands here, :func:`torque_commands`; the brake
+cylinder's in :mod:`.plant_topics`). A valid value becomes the "last valid" command of its topic
+and is handed to the simulation before the next physics step; a bad one (not finite, out of
+range, not for this brake) is refused with a rate-limited warning naming the topic and the
+reason, and the last valid value stays.
 """
 from collections.abc import Callable
+from dataclasses import dataclass
 import math
 import threading
 
@@ -17,7 +20,8 @@ from ..physics.constants import MAX_BRAKE_SHOE_FORCE
 from ..physics.params import PARAMETERS
 from ..ros_util import COMMAND_QOS
 
-__all__ = ['COMMAND_LIMITS', 'COMMANDS', 'NO_EVENTS', 'CommandIntake', 'PolledGroup']
+__all__ = ['COMMANDS', 'COMMAND_LIMITS', 'NO_EVENTS', 'CommandIntake', 'CommandSpec',
+           'PolledGroup', 'apply_commands', 'torque_commands']
 
 
 #: Admissible command values (SI). They are the parameter ranges of the same quantities
@@ -64,6 +68,55 @@ def _finite(x: float) -> bool:
     return isinstance(x, float) and math.isfinite(x)
 
 
+def _shown(value) -> str:
+    """A command value as a warning shows it: floats in ``g`` format, others as repr."""
+    return f'{value:g}' if isinstance(value, float) else repr(value)
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """One command: a ``wheelset_<i>/<name>`` topic per wheelset, handed to ``set_<name>``.
+
+    Attributes
+    ----------
+    name : str
+        The topic's last name and the simulation setter's suffix (``Simulation.set_<name>``).
+    msg_type : type
+        The std_msgs type of the topic (Float64, Bool).
+    cleared : float or bool
+        The value at start and after ``reset``.
+    reason : callable
+        ``reason(value) -> str | None``: why a value is refused (the warning's words), None
+        when it is accepted.
+    """
+
+    name: str
+    msg_type: type
+    cleared: float | bool
+    reason: Callable[[object], str | None]
+
+
+def torque_commands(pneumatic: bool = False) -> tuple[CommandSpec, ...]:
+    """The commands of :data:`COMMANDS` (std_msgs/Float64, limits :data:`COMMAND_LIMITS`).
+
+    On a pneumatic brake (``brake.actuator: pneumatic``) the cylinder makes the brake torque:
+    a brake torque or shoe force other than 0 is refused (0 is accepted: nothing to release).
+    """
+    def make(name):
+        lo, hi = COMMAND_LIMITS[name]
+
+        def reason(value):
+            if not _finite(value) or not lo <= value <= hi:
+                return f'expected a finite value in [{lo:g}, {hi:g}]'
+            if pneumatic and name in ('brake_torque', 'brake_shoe_force') and value != 0.0:
+                return ("the brake actuator is 'pneumatic': command "
+                        'wheelset_<i>/brake_pressure_demand')
+            return None
+        return CommandSpec(name, Float64, 0.0, reason)
+
+    return tuple(make(name) for name in COMMANDS)
+
+
 class CommandIntake:
     """The command subscriptions of ``num_wheelsets`` wheelsets and their last valid values.
 
@@ -72,60 +125,61 @@ class CommandIntake:
     node : rclpy.node.Node
         The node the subscriptions belong to.
     num_wheelsets : int
-        One subscription per wheelset and command of :data:`COMMANDS`.
+        One subscription per wheelset and command.
     sim_time : callable
         Returns the current simulation time, s (stamps the newest command for the watchdog).
     on_change : callable
         Called (no arguments) when a command changes value: the diagnostics publish early.
+    specs : sequence of CommandSpec, optional
+        The commands (default :func:`torque_commands`: those of :data:`COMMANDS`).
 
     Thread use: :meth:`poll` and :meth:`take_pending` run on the physics thread; the lock
     guards the values that diagnostics (same thread) and services read.
     """
 
     def __init__(self, node, num_wheelsets: int, sim_time: Callable[[], float],
-                 on_change: Callable[[], None], refuse=None):
+                 on_change: Callable[[], None], specs=None):
         self._n = num_wheelsets
-        # refuse(name, value) -> reason or None: a feature's own refusals (a torque on a
-        # pneumatic brake)
-        self._refuse = refuse
+        self._specs = tuple(specs) if specs is not None else torque_commands()
         self._sim_time = sim_time
         self._on_change = on_change
         self._lock = threading.Lock()
-        self._last_valid = [dict.fromkeys(COMMANDS, 0.0) for _ in range(num_wheelsets)]
+        self._last_valid = self._cleared()
         self._pending = {}              # (i, command) -> value, not yet handed to the simulation
         self._last_command_time = None  # sim time of the newest valid command (watchdog), s
         group = PolledGroup()
         self._subscriptions = []        # (subscription, callback)
         for i in range(num_wheelsets):
-            for name in COMMANDS:
-                callback = self._make_callback(node, i, name)
-                sub = node.create_subscription(Float64, f'wheelset_{i}/{name}', callback,
-                                               COMMAND_QOS, callback_group=group,
+            for spec in self._specs:
+                callback = self._make_callback(node, i, spec)
+                sub = node.create_subscription(spec.msg_type, f'wheelset_{i}/{spec.name}',
+                                               callback, COMMAND_QOS, callback_group=group,
                                                event_callbacks=NO_EVENTS)
                 self._subscriptions.append((sub, callback))
 
-    def _make_callback(self, node, i: int, name: str):
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The command names, in subscription order."""
+        return tuple(spec.name for spec in self._specs)
+
+    def _cleared(self) -> list[dict]:
+        return [{spec.name: spec.cleared for spec in self._specs} for _ in range(self._n)]
+
+    def _make_callback(self, node, i: int, spec: CommandSpec):
+        name = spec.name
         # The full name (namespace, remapping applied): the one a user would publish to.
         topic = node.resolve_topic_name(f'wheelset_{i}/{name}')
-        lo, hi = COMMAND_LIMITS[name]
         # One logger per topic: throttling is per logger, so a flood of bad values on one topic
         # does not hide a bad value on another.
         logger = node.get_logger().get_child(f'wheelset_{i}_{name}')
 
-        def command_callback(msg: Float64) -> None:
+        def command_callback(msg) -> None:
             value = msg.data
-            if not _finite(value) or not lo <= value <= hi:
-                with self._lock:
-                    kept = self._last_valid[i][name]
-                logger.warning(
-                    f'refused {topic} = {value!r}: expected a finite value in [{lo:g}, {hi:g}]; '
-                    f'keeping {kept:g}', throttle_duration_sec=WARN_THROTTLE)
-                return
-            reason = self._refuse(name, value) if self._refuse is not None else None
+            reason = spec.reason(value)
             if reason is not None:
                 with self._lock:
                     kept = self._last_valid[i][name]
-                logger.warning(f'refused {topic} = {value!r}: {reason}; keeping {kept:g}',
+                logger.warning(f'refused {topic} = {value!r}: {reason}; keeping {_shown(kept)}',
                                throttle_duration_sec=WARN_THROTTLE)
                 return
             with self._lock:
@@ -160,21 +214,15 @@ class CommandIntake:
             return [dict(c) for c in self._last_valid]
 
     def clear(self) -> None:
-        """Forget every command (reset): all zero, nothing pending, no command time."""
+        """Forget every command (reset): cleared values, nothing pending, no command time."""
         with self._lock:
-            self._last_valid = [dict.fromkeys(COMMANDS, 0.0) for _ in range(self._n)]
+            self._last_valid = self._cleared()
             self._pending = {}
             self._last_command_time = None
 
 
 def apply_commands(sim, pending: dict) -> None:
-    """Hand commands {(i, name): value} to the simulation's setters."""
+    """Hand commands {(i, name): value} to the simulation's setters ``set_<name>(i, value)``
+    (values already checked by their :class:`CommandSpec`)."""
     for (i, name), value in pending.items():
-        if name == 'brake_torque':
-            sim.set_brake_torque(i, value)
-        elif name == 'brake_shoe_force':
-            sim.set_brake_shoe_force(i, value)
-        elif name == 'traction_torque':
-            sim.set_traction_torque(i, value)
-        else:
-            sim.set_lateral_force(i, value)
+        getattr(sim, f'set_{name}')(i, value)

@@ -18,7 +18,7 @@ from ..physics.errors import ConfigError
 from ..physics.params import resolve_params, validate_value
 from ..ros_util import plain_value, stamp_from_seconds
 from .adhesion_topics import AdhesionTopics
-from .commands import COMMANDS, CommandIntake, apply_commands
+from .commands import COMMANDS, CommandIntake, apply_commands, torque_commands
 from .diagnostics import Diagnostics
 from .graph_watch import GraphWatch, incompatible_type_events, namesake_running
 from .parameters import check_parameters, declare_simulation_parameters
@@ -88,7 +88,9 @@ class BogieSimNode(Node):
         # brake cylinders, valves and tooth-wheel sensors (issue 15)
         self._plant = PlantTopics(self, sim, self._command_changed)
         self._intake = CommandIntake(self, n, lambda: self._runner.sim_time,
-                                     self._command_changed, refuse=self._plant.refuse_command)
+                                     self._command_changed,
+                                     specs=torque_commands(sim.plant.pneumatic))
+        self._intakes = (self._intake, self._plant.intake)
         self._watchdog = Watchdog(params['command_timeout'], params['command_timeout_action'])
         # Topic groups: one per feature, each publishes once per publish period.
         self._topic_groups = [WheelsetTopics(self, n, params['publish_clock']),
@@ -157,21 +159,20 @@ class BogieSimNode(Node):
     # ------------------------------------------------------------------ physics thread hooks
     def _before_step(self) -> None:
         self._plant.publish_samples()   # sensor samples of the previous step
-        self._intake.poll()
-        self._plant.poll()
-        pending, last = self._intake.take_pending()
-        plant_pending, plant_last = self._plant.take_pending()
-        apply_commands(self._sim, pending)
-        self._plant.apply(plant_pending)
-        if plant_last is not None and (last is None or plant_last > last):
-            last = plant_last
-        if self._watchdog.update(self._sim, self.get_logger(), bool(pending or plant_pending),
-                                 last):
+        received, last = False, None
+        for intake in self._intakes:
+            intake.poll()
+            pending, newest = intake.take_pending()
+            apply_commands(self._sim, pending)
+            received = received or bool(pending)
+            if newest is not None and (last is None or newest > last):
+                last = newest
+        if self._watchdog.update(self._sim, self.get_logger(), received, last):
             self._diagnostics.event()
 
     def _idle_poll(self) -> None:
-        self._intake.poll()
-        self._plant.poll()
+        for intake in self._intakes:
+            intake.poll()
 
     def _housekeeping(self) -> None:
         self._diagnostics.maybe_publish()

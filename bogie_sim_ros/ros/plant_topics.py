@@ -12,16 +12,39 @@ and ``wheelset_<i>/sensor/pulse_count`` (UInt64, cumulative edges) once per sens
 (``speed_sensor.sample_rate``), checked after every physics step.
 """
 import math
-import threading
 
 from std_msgs.msg import Bool, Float64, UInt64
 
-from ..ros_util import COMMAND_QOS, STATE_QOS
-from .commands import NO_EVENTS, WARN_THROTTLE, PolledGroup
+from ..ros_util import STATE_QOS
+from .commands import CommandIntake, CommandSpec
 
-__all__ = ['PlantTopics', 'PLANT_COMMANDS']
+__all__ = ['PLANT_COMMANDS', 'PlantTopics', 'plant_commands']
 
 PLANT_COMMANDS = ('brake_pressure_demand', 'hold_valve', 'dump_valve')
+
+
+def plant_commands(pneumatic: bool, supply_pressure: float) -> tuple[CommandSpec, ...]:
+    """The commands of :data:`PLANT_COMMANDS`: the pressure demand (Float64, Pa gauge, 0 ..
+    ``supply_pressure``) and the two valves (Bool); all refused on a ``torque`` brake."""
+    def reason(name):
+        def refused(value):
+            if not pneumatic:
+                return ("the brake actuator is 'torque' (brake.actuator: pneumatic for "
+                        'cylinders and valves)')
+            if name != 'brake_pressure_demand':
+                return None
+            if not (isinstance(value, float) and math.isfinite(value)):
+                return 'not a finite number'
+            if value < 0.0:
+                return 'negative pressure'
+            if value > supply_pressure:
+                return f'above the supply pressure {supply_pressure:g} Pa'
+            return None
+        return refused
+
+    return (CommandSpec('brake_pressure_demand', Float64, 0.0, reason('brake_pressure_demand')),
+            CommandSpec('hold_valve', Bool, False, reason('hold_valve')),
+            CommandSpec('dump_valve', Bool, False, reason('dump_valve')))
 
 
 class PlantTopics:
@@ -34,29 +57,21 @@ class PlantTopics:
         Its ``plant`` (physics/plant.py) is read after each step (physics thread only).
     on_change : callable
         Called when a command changes value (diagnostics publish early).
+
+    Attributes
+    ----------
+    intake : CommandIntake
+        The plant's command subscriptions (:func:`plant_commands`), polled by the physics
+        thread with the other commands.
     """
 
     def __init__(self, node, sim, on_change):
         self._sim = sim
-        self._on_change = on_change
         self._n = n = sim.num_wheelsets
         self._pneumatic = sim.plant.pneumatic
-        self._supply = float(sim.params['brake.supply_pressure'])
-        self._lock = threading.Lock()
-        self._last_valid = [self._cleared() for _ in range(n)]
-        self._pending = {}
-        self._last_command_time = None
-        self._sim_time = lambda: sim.time
-        group = PolledGroup()
-        self._subscriptions = []
-        for i in range(n):
-            for name, msg_type in (('brake_pressure_demand', Float64), ('hold_valve', Bool),
-                                   ('dump_valve', Bool)):
-                callback = self._make_callback(node, i, name)
-                sub = node.create_subscription(msg_type, f'wheelset_{i}/{name}', callback,
-                                               COMMAND_QOS, callback_group=group,
-                                               event_callbacks=NO_EVENTS)
-                self._subscriptions.append((sub, callback))
+        self.intake = CommandIntake(
+            node, n, lambda: sim.time, on_change,
+            specs=plant_commands(self._pneumatic, float(sim.params['brake.supply_pressure'])))
         self._pressure = [node.create_publisher(Float64, f'wheelset_{i}/brake_cylinder_pressure',
                                                 STATE_QOS) for i in range(n)]
         self._sensor_omega = [node.create_publisher(
@@ -65,97 +80,12 @@ class PlantTopics:
             UInt64, f'wheelset_{i}/sensor/pulse_count', STATE_QOS) for i in range(n)]
         self._samples_seen = list(sim.plant.sensors.samples)
 
-    @staticmethod
-    def _cleared():
-        return {'brake_pressure_demand': 0.0, 'hold_valve': False, 'dump_valve': False}
-
-    # ------------------------------------------------------------------ commands
-    def _reason(self, name, value):
-        """Why ``value`` is refused for ``name`` (None: accepted)."""
-        if not self._pneumatic:
-            return ("the brake actuator is 'torque' (brake.actuator: pneumatic for cylinders "
-                    'and valves)')
-        if name == 'brake_pressure_demand':
-            if not (isinstance(value, float) and math.isfinite(value)):
-                return 'not a finite number'
-            if value < 0.0:
-                return 'negative pressure'
-            if value > self._supply:
-                return f'above the supply pressure {self._supply:g} Pa'
-        return None
-
-    def _make_callback(self, node, i, name):
-        topic = node.resolve_topic_name(f'wheelset_{i}/{name}')
-        logger = node.get_logger().get_child(f'wheelset_{i}_{name}')
-
-        def plant_command_callback(msg):
-            value = msg.data
-            reason = self._reason(name, value)
-            if reason is not None:
-                with self._lock:
-                    kept = self._last_valid[i][name]
-                logger.warning(f'refused {topic} = {value!r}: {reason}; keeping {kept!r}',
-                               throttle_duration_sec=WARN_THROTTLE)
-                return
-            with self._lock:
-                changed = self._last_valid[i][name] != value
-                self._last_valid[i][name] = value
-                self._pending[(i, name)] = value
-                self._last_command_time = self._sim_time()
-            if changed:
-                self._on_change()
-
-        plant_command_callback.__name__ = f'wheelset_{i}_{name}_callback'
-        return plant_command_callback
-
-    def poll(self) -> None:
-        """Take the newest message of every plant command topic (physics thread)."""
-        for sub, callback in self._subscriptions:
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is not None:
-                callback(taken[0])
-
-    def take_pending(self):
-        """Valid commands since the last call {(i, name): value}, and the sim time of the
-        newest valid one (None: none since start or reset)."""
-        with self._lock:
-            pending, self._pending = self._pending, {}
-            return pending, self._last_command_time
-
-    def apply(self, pending) -> None:
-        """Hand commands {(i, name): value} to the simulation (values already checked)."""
-        sim = self._sim
-        for (i, name), value in pending.items():
-            if name == 'brake_pressure_demand':
-                sim.set_brake_pressure_demand(i, value)
-            elif name == 'hold_valve':
-                sim.set_hold_valve(i, bool(value))
-            else:
-                sim.set_dump_valve(i, bool(value))
-
-    def last_valid(self):
-        """A copy of the last valid plant commands, one dict per wheelset."""
-        with self._lock:
-            return [dict(c) for c in self._last_valid]
-
     def clear(self) -> None:
-        """Forget every plant command (reset)."""
-        with self._lock:
-            self._last_valid = [self._cleared() for _ in range(self._n)]
-            self._pending = {}
-            self._last_command_time = None
+        """Forget every plant command (reset) and the sensor samples already seen."""
+        self.intake.clear()
         self._samples_seen = list(self._sim.plant.sensors.samples)
 
     # ------------------------------------------------------------------ state
-    def refuse_command(self, name, value):
-        """Why a torque-topic command is refused (None: accepted): a brake torque or shoe
-        force on a pneumatic brake (0 is accepted: nothing to release)."""
-        if self._pneumatic and name in ('brake_torque', 'brake_shoe_force') and value != 0.0:
-            return ("the brake actuator is 'pneumatic': command "
-                    'wheelset_<i>/brake_pressure_demand')
-        return None
-
     def publish_samples(self) -> None:
         """Publish the sensor samples taken since the last call (physics thread, every step).
 
@@ -190,5 +120,5 @@ class PlantTopics:
         if self._pneumatic:
             values.update({'brake_cylinder_pressure': float(a.pressure[i]),
                            'brake_air_used': float(a.air_used[i])})
-            values.update({f'command.{k}': v for k, v in self.last_valid()[i].items()})
+            values.update({f'command.{k}': v for k, v in self.intake.last_valid()[i].items()})
         return values
