@@ -63,6 +63,7 @@ from . import profiles as _prof
 from . import progress
 from ._jit import njit
 from .cache import cache_root, load_arrays, save_arrays, source_digest
+from .constants import TABLE_N_Y, TABLE_N_YAW, TABLE_Y_MAX, TABLE_YAW_MAX
 from .errors import ConfigError
 from .profiles import spline_eval
 
@@ -383,14 +384,198 @@ def _fill_side(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out, base):
 
 
 @njit
+def _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps, ss,
+                    cand, x, mode):
+    """Start Newton-Raphson: the wheelset at rest on both treads, contacts at the gap minima.
+
+    Each contact starts at the lowest gap minimum of its tread region.
+
+    Parameters
+    ----------
+    y, psi : float
+        Lateral displacement (m) and yaw (rad).
+    x0 : ndarray, shape (4,)
+        Warm start [S_L, S_R, z, roll] (m, m, m, rad), used if ``use_x0`` (no roll search).
+    s_lo, s_hi : ndarray, shape (2,)
+        Tread region of each wheel, profile coordinate S, m.
+    gaps, ss : ndarray, shape (n_scan,)
+        Scratch for the silhouette scan (gap m, S m).
+    cand : ndarray, shape (16, 3)
+        Scratch for the gap minima (gap, S, interior flag).
+    x : ndarray, shape (4,)
+        Filled: [S_L, S_R, z, roll].
+    mode : ndarray of int64, shape (2,)
+        Filled per wheel: 0 stationary contact, 1 edge contact on the region boundary.
+
+    Returns
+    -------
+    bool
+        False if there is no resting position (a wheel does not reach its rail).
+    """
+    if use_x0:
+        phi, z = x0[3], x0[2]
+    else:
+        phi, z = _rest_roll(y, psi, s_lo, s_hi, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss)
+        if not (math.isfinite(phi) and math.isfinite(z)):
+            return False
+    # candidates on each tread at the resting (z, roll); NR from the lowest
+    for k in range(2):
+        n = _scan(k, y, z, phi, psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
+                  gp, gaps, ss)
+        m = _local_minima(gaps, ss, n, cand, 16)
+        x[k] = cand[0, 1] if m > 0 else (x0[k] if use_x0 else 0.0)
+        mode[k] = 1 if (m > 0 and cand[0, 2] == 0.0) else 0
+    x[2] = z
+    x[3] = phi
+    return True
+
+
+@njit
+def _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps, ss,
+                    cand):
+    """Check wheel k for a contact jump at the converged (z, roll) = (x[2], x[3]).
+
+    Does another tread candidate penetrate? If so x[k] and mode[k] take it (an edge contact on
+    the region boundary, or the stationary point NR finds from the candidate) and True is
+    returned.
+    """
+    o = np.empty(16)
+    n = _scan(k, y, x[2], x[3], psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
+              gp, gaps, ss)
+    m = _local_minima(gaps, ss, n, cand, 16)
+    for c in range(m):
+        if abs(cand[c, 1] - x[k]) < 0.5e-3 or cand[c, 0] > 1e-6:
+            continue
+        if cand[c, 2] == 0.0:      # region boundary: edge contact if it penetrates
+            _point(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+            if o[3] < -1e-9:
+                x[k] = cand[c, 1]
+                mode[k] = 1
+                return True
+            continue
+        Sc, ok = _stationary(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp,
+                             s_lo[k], s_hi[k])
+        if not ok or abs(Sc - x[k]) < 1e-5 or Sc < s_lo[k] or Sc > s_hi[k]:
+            continue
+        _point(k, Sc, y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+        if o[3] < -1e-9:
+            x[k] = Sc
+            mode[k] = 0
+            return True
+    return False
+
+
+@njit
+def _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps,
+                             ss, cand):
+    """Solve x = [S_L, S_R, z, roll] by NR (:func:`_newton`) until no contact slides or jumps.
+
+    NR restarts (at most 8 times) while a contact slides out of its tread region (it becomes
+    an edge contact) or jumps (:func:`_jumped_contact`). Returns the total NR iterations, -1 if
+    NR failed.
+    """
+    it_total = 0
+    for _restart in range(8):
+        xs = x.copy()
+        it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
+        if it < 0:
+            return -1
+        it_total += it
+        changed = False
+        for k in range(2):   # a stationary contact that slid out of the tread region -> edge
+            if mode[k] == 0 and (x[k] < s_lo[k] or x[k] > s_hi[k]):
+                x[:] = xs
+                x[k] = s_lo[k] if xs[k] < 0.5 * (s_lo[k] + s_hi[k]) else s_hi[k]
+                mode[k] = 1
+                changed = True
+        if changed:
+            continue
+        for k in range(2):
+            if _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi,
+                               gaps, ss, cand):
+                changed = True
+        if not changed:
+            break
+    return it_total
+
+
+@njit
+def _fill_flange_region(k, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, split, s_min, out,
+                        gaps, ss, cand):
+    """Fill the second (flange) contact of wheel k: fields ``F_FLANGE_*`` of ``out``.
+
+    The lowest of the region boundary (S = split[k], next to the tread) and every interior gap
+    minimum that NR confirms as a stationary point inside the region; gap ``NO_CONTACT_GAP`` if
+    the profile has no flange region.
+    """
+    fb = k * N_SIDE_FIELDS + F_FLANGE_GAP
+    if split[k] <= s_min:
+        out[fb] = NO_CONTACT_GAP
+        for q in range(1, 12):
+            out[fb + q] = 0.0
+        out[_A_S_FLANGE + k] = math.nan
+        out[_A_T_FLANGE + k] = math.nan
+        out[_A_FLANGE_STAT + k] = 0.0
+        return
+    o = np.empty(16)
+    n = _scan(k, y, z, phi, psi, s_min, split[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds, gp,
+              gaps, ss)
+    m = _local_minima(gaps, ss, n, cand, 16)
+    Sf = split[k]
+    _point(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+    best = o[3]
+    stat = 0.0
+    for c in range(m):
+        if cand[c, 2] == 0.0:
+            continue
+        Sc, ok = _stationary(k, cand[c, 1], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
+                             s_min, split[k])
+        if ok and Sc <= split[k] and Sc >= s_min:
+            _point(k, Sc, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+            if o[3] < best:
+                best = o[3]
+                Sf = Sc
+                stat = 1.0
+    e1, t, nz = _fill_side(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
+                           fb + 1 - F_TREAD_POINT)
+    out[fb] = e1 * nz if e1 < 0.5 else NO_CONTACT_GAP
+    out[_A_S_FLANGE + k] = Sf
+    out[_A_T_FLANGE + k] = t
+    out[_A_FLANGE_STAT + k] = stat
+
+
+@njit
 def solve_kernel(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, split, out):
     """Direct solve at lateral displacement y (m) and yaw psi (rad); fills ``out`` (_N_OUT).
 
-    ``gp = [y_tape, half_gauge, r0, z_centred]``; ``split[k]`` the wheel S of the tread/flange
-    boundary (-inf: no flange region). ``x0`` = [S_L, S_R, z, roll] warm start if ``use_x0``
-    (skips the roll search, keeps the candidate scan). Returns 0 on success, 1 if NR failed,
-    2 if a tread contact is an edge contact on the tread-region boundary (module docstring),
-    3 if there is no resting position (a wheel does not reach its rail).
+    The start (:func:`_start_contacts`), NR with its restarts on slides and jumps
+    (:func:`_converge_tread_contacts`), then the fields of each tread contact and of each
+    flange region (:func:`_fill_flange_region`).
+
+    Parameters
+    ----------
+    y, psi : float
+        Lateral displacement (m) and yaw (rad) of the wheelset relative to the track.
+    x0 : ndarray, shape (4,)
+        Warm start [S_L, S_R, z, roll] if ``use_x0`` (skips the roll search, keeps the
+        candidate scan).
+    wc, ws0, wds : ndarray (n_w, 4), float, float
+        Wheel profile spline: coefficients, first S (m), knot spacing (m).
+    rc, rs0, rds : ndarray (n_r, 4), float, float
+        Rail profile spline: coefficients, first t (m), knot spacing (m).
+    gp : ndarray, shape (4,)
+        [y_tape, half_gauge, r0, z_centred], m.
+    split : ndarray, shape (2,)
+        The wheel S of each tread/flange boundary, m (-inf: no flange region).
+    out : ndarray, shape (_N_OUT,)
+        Filled: the N_FIELDS values (``F_*``) and the auxiliary outputs (``_A_*``).
+
+    Returns
+    -------
+    int
+        0 on success, 1 if NR failed, 2 if a tread contact is an edge contact on the
+        tread-region boundary (module docstring), 3 if there is no resting position (a wheel
+        does not reach its rail).
     """
     s_min = ws0
     s_max = ws0 + wc.shape[0] * wds
@@ -405,113 +590,25 @@ def solve_kernel(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, split, out)
         s_hi[k] = s_max
     x = np.empty(4)
     mode = np.zeros(2, dtype=np.int64)
-    if use_x0:
-        phi, z = x0[3], x0[2]
-    else:
-        phi, z = _rest_roll(y, psi, s_lo, s_hi, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss)
-        if not (math.isfinite(phi) and math.isfinite(z)):
-            return 3
-    # candidates on each tread at the resting (z, roll); NR from the lowest
-    for k in range(2):
-        n = _scan(k, y, z, phi, psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
-                  gp, gaps, ss)
-        m = _local_minima(gaps, ss, n, cand, 16)
-        x[k] = cand[0, 1] if m > 0 else (x0[k] if use_x0 else 0.0)
-        mode[k] = 1 if (m > 0 and cand[0, 2] == 0.0) else 0
-    x[2] = z
-    x[3] = phi
+    if not _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi,
+                           gaps, ss, cand, x, mode):
+        return 3
+    it_total = _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo,
+                                        s_hi, gaps, ss, cand)
+    if it_total < 0:
+        return 1
     status = 0
-    it_total = 0
-    o = np.empty(16)
-    for _restart in range(8):
-        xs = x.copy()
-        it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
-        if it < 0:
-            return 1
-        it_total += it
-        changed = False
-        for k in range(2):   # a stationary contact that slid out of the tread region -> edge
-            if mode[k] == 0 and (x[k] < s_lo[k] or x[k] > s_hi[k]):
-                x[:] = xs
-                x[k] = s_lo[k] if xs[k] < 0.5 * (s_lo[k] + s_hi[k]) else s_hi[k]
-                mode[k] = 1
-                changed = True
-        if changed:
-            continue
-        # jump check: does any other tread candidate penetrate at the converged (z, roll)?
-        for k in range(2):
-            n = _scan(k, y, x[2], x[3], psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc,
-                      rs0, rds, gp, gaps, ss)
-            m = _local_minima(gaps, ss, n, cand, 16)
-            for c in range(m):
-                if abs(cand[c, 1] - x[k]) < 0.5e-3 or cand[c, 0] > 1e-6:
-                    continue
-                if cand[c, 2] == 0.0:      # region boundary: edge contact if it penetrates
-                    _point(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                    if o[3] < -1e-9:
-                        x[k] = cand[c, 1]
-                        mode[k] = 1
-                        changed = True
-                        break
-                    continue
-                Sc, ok = _stationary(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0,
-                                     rds, gp, s_lo[k], s_hi[k])
-                if not ok or abs(Sc - x[k]) < 1e-5 or Sc < s_lo[k] or Sc > s_hi[k]:
-                    continue
-                _point(k, Sc, y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                if o[3] < -1e-9:
-                    x[k] = Sc
-                    mode[k] = 0
-                    changed = True
-                    break
-        if not changed:
-            break
     for k in range(2):
         if mode[k] == 1:
             status = 2
     z, phi = x[2], x[3]
     for k in range(2):
-        base = k * N_SIDE_FIELDS
         _e1, t, _nz = _fill_side(k, x[k], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
-                                 base)
+                                 k * N_SIDE_FIELDS)
         out[_A_S_TREAD + k] = x[k]
         out[_A_T_TREAD + k] = t
-        # second (flange) region
-        fb = base + F_FLANGE_GAP
-        if split[k] <= s_min:
-            out[fb] = NO_CONTACT_GAP
-            for q in range(1, 12):
-                out[fb + q] = 0.0
-            out[_A_S_FLANGE + k] = math.nan
-            out[_A_T_FLANGE + k] = math.nan
-            out[_A_FLANGE_STAT + k] = 0.0
-            continue
-        n = _scan(k, y, z, phi, psi, s_min, split[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
-                  gp, gaps, ss)
-        m = _local_minima(gaps, ss, n, cand, 16)
-        # lowest of: the region boundary (S = split, next to the tread) and every interior
-        # minimum that NR confirms as a stationary point inside the region
-        Sf = split[k]
-        _point(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        best = o[3]
-        stat = 0.0
-        for c in range(m):
-            if cand[c, 2] == 0.0:
-                continue
-            Sc, ok = _stationary(k, cand[c, 1], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
-                                 s_min, split[k])
-            if ok and Sc <= split[k] and Sc >= s_min:
-                _point(k, Sc, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                if o[3] < best:
-                    best = o[3]
-                    Sf = Sc
-                    stat = 1.0
-        e1, t, nz = _fill_side(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
-                               fb + 1 - F_TREAD_POINT)
-        out[fb] = e1 * nz if e1 < 0.5 else NO_CONTACT_GAP
-        out[_A_S_FLANGE + k] = Sf
-        out[_A_T_FLANGE + k] = t
-        out[_A_FLANGE_STAT + k] = stat
+        _fill_flange_region(k, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, split, s_min,
+                            out, gaps, ss, cand)
     out[F_Z] = z - gp[3]
     out[F_ROLL] = phi
     out[_A_Z_ABS] = z
@@ -938,7 +1035,7 @@ _SLOPE_STEP = 2e-6   # m, half-width of the central difference for the node y-de
 #: 2.5 mrad steps: S1002 flange-root jumps move 0-1 cells per 2.5 mrad up to 70 mrad and at
 #: most 2 cells between 70 and 80 mrad; paper_profile at most 1), so the band stays within one
 #: cell of the jump. Cost: 4x the 10 mrad grid's memory and build time.
-DEFAULT_N_YAW = 65
+DEFAULT_N_YAW = TABLE_N_YAW
 
 
 def _same_branch(a, b):
@@ -1097,7 +1194,8 @@ class ContactTable:
         return (self.y0, self.y_max), (self.yaw0, self.yaw_max)
 
     @classmethod
-    def build(cls, geometry, y_max=0.015, n_y=301, yaw_max=0.080, n_yaw=DEFAULT_N_YAW):
+    def build(cls, geometry, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+              n_yaw=DEFAULT_N_YAW):
         """Solve at every grid node (continuation is not needed: each node scans afresh).
 
         The y-derivative of every field at a node comes from two more solves at y +- 2 um
@@ -1159,7 +1257,8 @@ class ContactTable:
                    jump_y, jump_yaw, nodes_dy)
 
     @classmethod
-    def cached(cls, geometry, y_max=0.015, n_y=301, yaw_max=0.080, n_yaw=DEFAULT_N_YAW,
+    def cached(cls, geometry, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+               n_yaw=DEFAULT_N_YAW,
                cache_dir=None):
         """Load from ``$XDG_CACHE_HOME/bogie_sim_ros`` (or ``~/.cache/...``) or build and save.
 
