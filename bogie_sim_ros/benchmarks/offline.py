@@ -46,6 +46,17 @@ def bench_cold_startup(rep):
         print(f'bench: cold start-up failed: {res.stderr.strip()[-300:]}', file=sys.stderr)
 
 
+def _timed_advance(sim, duration):
+    """Advance ``sim`` by ``duration`` s; returns (wall s, CPU s of this thread). The CPU
+    figure is what the code costs, less sensitive to other processes on a shared machine (the
+    wall figure is the one the targets refer to)."""
+    gc.collect()
+    c0 = time.thread_time()
+    t0 = time.perf_counter()
+    sim.advance(duration)
+    return time.perf_counter() - t0, time.thread_time() - c0
+
+
 def bench_rtf(rep, Simulation, name, config, repeats):
     """Real-time factor of the offline run of a whole scenario (after a warm-up run)."""
     path = config_path(config)
@@ -55,20 +66,12 @@ def bench_rtf(rep, Simulation, name, config, repeats):
     ratios = []
     cpu_ratios = []
     for _ in range(repeats):
-        sim = Simulation.from_params_file(path)
-        gc.collect()
-        c0 = time.thread_time()
-        t0 = time.perf_counter()
-        sim.advance(duration)
-        wall = time.perf_counter() - t0
-        cpu = time.thread_time() - c0
+        wall, cpu = _timed_advance(Simulation.from_params_file(path), duration)
         ratios.append(duration / wall)
         cpu_ratios.append(duration / cpu)
     rep.detail(f'{name}_rtf_runs', ratios)
     rep.detail(f'{name}_duration_s', duration)
     rep.add(f'{name}_rtf', float(np.median(ratios)), 'x')
-    # the same per CPU second of this thread: what the code costs, less sensitive to other
-    # processes on a shared machine (the wall figure above is the one the targets refer to)
     rep.add(f'{name}_rtf_cpu', float(np.median(cpu_ratios)), 'x')
 
 
@@ -109,12 +112,7 @@ def bench_four_axle(rep, Simulation, quick):
     sim = Simulation.from_params_file(path)
     for i in range(sim.num_wheelsets):
         sim.set_brake_torque(i, 5000.0)
-    gc.collect()
-    c0 = time.thread_time()
-    t0 = time.perf_counter()
-    sim.advance(duration)
-    wall = time.perf_counter() - t0
-    cpu = time.thread_time() - c0
+    wall, cpu = _timed_advance(sim, duration)
     rep.add('four_axle_rtf', duration / wall, 'x')
     rep.add('four_axle_rtf_cpu', duration / cpu, 'x')
     samples = _step_samples(Simulation, 'four_axle_vehicle.yaml', 2000 if quick else 8000)

@@ -125,15 +125,22 @@ class _NodeClient:
         self.thread.join(timeout=2.0)
 
 
-def _vm_hwm_mb(pid):
+def _proc_status_mb(pid, key: str) -> float:
+    """A memory figure of /proc/PID/status (``VmRSS``, ``VmHWM``: kB there), MB; NaN if the
+    process is gone."""
     try:
         with open(f'/proc/{pid}/status', encoding='ascii') as f:
             for line in f:
-                if line.startswith('VmHWM:'):
+                if line.startswith(f'{key}:'):
                     return int(line.split()[1]) / 1024.0
     except OSError:
         pass
     return float('nan')
+
+
+def _vm_hwm_mb(pid) -> float:
+    """Peak resident set size (VmHWM), MB."""
+    return _proc_status_mb(pid, 'VmHWM')
 
 
 def _cpu_seconds(pid):
@@ -167,14 +174,7 @@ def _latency(omega, t_pub, threshold):
 
 def _rss_mb(pid) -> float:
     """Resident set size now (VmRSS, what ``ps -o rss`` shows), MB."""
-    try:
-        with open(f'/proc/{pid}/status', encoding='ascii') as f:
-            for line in f:
-                if line.startswith('VmRSS:'):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float('nan')
+    return _proc_status_mb(pid, 'VmRSS')
 
 
 def _diag_int(diag: dict, key: str) -> int:
