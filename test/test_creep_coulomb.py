@@ -171,14 +171,15 @@ def test_secants_never_exceed_the_linear_coefficients(params, a_over_b):
     for ang in np.linspace(0.0, math.pi, 37):
         for mag in np.logspace(-6, 0, 61):
             xi_x, xi_y = mag * math.cos(ang), mag * math.sin(ang)
-            out = polach_creep_force(Q, a, b, c11, c22, c23, G, params['mu0'], 1.0, 0.0,
-                                     params['k_A'], params['k_S'], xi_x, xi_y, 0.0, 0.0)
-            assert out[2] <= lin * gab * c11 * (1 + 1e-12)
-            assert out[3] <= lin * gab * c22 * (1 + 1e-12)
-            out = kalker_she_creep_force(Q, a, b, c11, c22, c23, G, params['mu0'],
-                                         xi_x, xi_y, 0.0)
-            assert out[2] <= gab * c11 * (1 + 1e-12)
-            assert out[3] <= gab * c22 * (1 + 1e-12)
+            _fx, _fy, kxx, kyy, _kysp = polach_creep_force(
+                Q, a, b, c11, c22, c23, G, params['mu0'], 1.0, 0.0, params['k_A'],
+                params['k_S'], xi_x, xi_y, 0.0, 0.0)
+            assert kxx <= lin * gab * c11 * (1 + 1e-12)
+            assert kyy <= lin * gab * c22 * (1 + 1e-12)
+            _fx, _fy, kxx, kyy, _kysp = kalker_she_creep_force(
+                Q, a, b, c11, c22, c23, G, params['mu0'], xi_x, xi_y, 0.0)
+            assert kxx <= gab * c11 * (1 + 1e-12)
+            assert kyy <= gab * c22 * (1 + 1e-12)
 
 
 @pytest.mark.parametrize('name, params', [('dry', POLACH_DRY), ('wet', POLACH_WET)])

@@ -18,6 +18,7 @@ REPO = Path(__file__).resolve().parents[1]
 _SCRIPT = r'''
 import json
 import numpy as np
+from bogie_sim_ros.physics import model as mdl
 from bogie_sim_ros.physics._jit import JIT_ENABLED
 from bogie_sim_ros.physics.brake_actuator import BrakeActuators
 from bogie_sim_ros.physics.params import resolve_params
@@ -26,8 +27,10 @@ p = resolve_params({'brake.actuator': 'pneumatic', 'speed_sensor.noise': 2e-5,
                     'speed_sensor.method': 'period', 'speed_sensor.delay': 0.013})
 act = BrakeActuators(p, 2, 1e-3)
 sen = SpeedSensors(p, 2)
-u = np.array([20.0, 0, 0, 0, 0, 0, 19.0, 0, 0, 0, 0, 0])
-idx = np.array([0, 6])
+# the two wheelsets' forward speeds in the velocity vector (model layout: NQB per body)
+idx = np.array([mdl.NQB * i + mdl.IX for i in range(2)])
+u = np.zeros(2 * mdl.NQB)
+u[idx] = [20.0, 19.0]
 cmd = np.zeros(2)
 pressures, omegas, counts = [], [], []
 act.set_pressure_demand(0, 3.8e5)

@@ -31,6 +31,7 @@ Karwatzki's formula as reproduced in the German railway braking literature (e.g.
 source from here, so the default law stays the constant mu_b. The functions take SI units.
 """
 from ._jit import njit
+from .constants import GRAVITY
 
 __all__ = [
     'STANDARD_GRAVITY', 'brake_torque_from_shoe_force', 'adhesion_limit_force',
@@ -39,7 +40,7 @@ __all__ = [
 ]
 
 #: Gravity used for the paper's numbers (its 16.48 kN = 0.3 * 11200 kg * 9.81 m/s^2 / 2).
-STANDARD_GRAVITY = 9.81
+STANDARD_GRAVITY = GRAVITY
 
 
 @njit

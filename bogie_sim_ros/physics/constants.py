@@ -17,11 +17,12 @@ POISSON = 0.3
 SHEAR_MODULUS = YOUNG_MODULUS / (2.0 * (1.0 + POISSON))
 
 #: Contact table grid: lateral displacement half range (m) and node count, yaw half range (rad)
-#: and node count. +-80 mrad of yaw because a sliding wheelset yaws freely.
+#: and node count. +-80 mrad of yaw because a sliding wheelset yaws freely; 0.1 mm and 2.5 mrad
+#: cells (why 2.5 mrad: ``contact_geometry.DEFAULT_N_YAW``).
 TABLE_Y_MAX = 0.015
 TABLE_N_Y = 301
 TABLE_YAW_MAX = 0.080
-TABLE_N_YAW = 17
+TABLE_N_YAW = 65
 
 #: Largest brake shoe force a command may ask for, N (Simulation.set_brake_shoe_force and the
 #: node's ``wheelset_<i>/brake_shoe_force``). No parameter carries a shoe force, so the schema

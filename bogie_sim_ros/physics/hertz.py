@@ -29,6 +29,7 @@ for the eccentricity is done once per contact-table node (:func:`hertz_coefficie
 import math
 
 from ._jit import njit
+from .constants import POISSON, YOUNG_MODULUS
 
 __all__ = [
     'contact_modulus', 'hertz_semi_axes', 'hertz_coefficients', 'hertz_stiffness',
@@ -43,7 +44,7 @@ _SERIES_M = 1e-3
 _Q_MIN = 1e-6
 
 
-def contact_modulus(young_modulus=2.1e11, poisson=0.3):
+def contact_modulus(young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Contact modulus E* of two bodies of the same material.
 
     ``1/E* = (1 - nu^2)/E + (1 - nu^2)/E = 2 (1 - nu^2) / E`` (Johnson 1985, Eq. 4.23).
@@ -121,7 +122,7 @@ def _solve(curvature_x, curvature_y, young_modulus, poisson):
     return c_minor, c_major, stiffness
 
 
-def hertz_coefficients(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_coefficients(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Load-independent semi-axis coefficients: ``a = ca N^(1/3)``, ``b = cb N^(1/3)``.
 
     Computed once per contact-table node; the step kernel is
@@ -151,7 +152,7 @@ def hertz_coefficients(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0
     return ca, cb
 
 
-def hertz_stiffness(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_stiffness(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Stiffness coefficient K_H of the Hertz law ``N = K_H delta^(3/2)``.
 
     ``delta`` is the approach (penetration) of the two bodies' far points, m; K_H is in
@@ -168,7 +169,8 @@ def hertz_stiffness(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3)
     return _solve(curvature_x, curvature_y, young_modulus, poisson)[2]
 
 
-def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                    poisson=POISSON):
     """Semi-axes of the Hertz contact ellipse, solved exactly with complete elliptic integrals.
 
     Parameters
@@ -202,8 +204,8 @@ def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=2.1e11
     return ca * scale, cb * scale
 
 
-def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=2.1e11,
-                       poisson=0.3):
+def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                       poisson=POISSON):
     """Normal force of an elastic (e.g. flange) contact from its penetration.
 
     ``N = K_H delta^(3/2)`` for ``delta > 0``, else 0 (no tension).
@@ -224,8 +226,8 @@ def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=2.1e
         penetration, hertz_stiffness(curvature_x, curvature_y, young_modulus, poisson))
 
 
-def hertz_penetration(normal_force, curvature_x, curvature_y, young_modulus=2.1e11,
-                      poisson=0.3):
+def hertz_penetration(normal_force, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                      poisson=POISSON):
     """Approach delta produced by a normal force: the inverse of :func:`hertz_normal_force`.
 
     ``delta = (N / K_H)^(2/3)``.

@@ -21,6 +21,7 @@ import numpy as np
 
 from . import contact_geometry as cg
 from .cache import cache_root, load_arrays, save_arrays, source_digest
+from .constants import TABLE_N_Y, TABLE_Y_MAX, TABLE_YAW_MAX
 from .errors import ConfigError
 from .hertz import hertz_coefficients, hertz_stiffness
 from .kalker import kalker_coefficients
@@ -193,7 +194,7 @@ def _cache_key(params, grid):
     return h.hexdigest()[:24]
 
 
-def build_model_table(params, y_max=0.015, n_y=301, yaw_max=0.080,
+def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
                       n_yaw=cg.DEFAULT_N_YAW):
     """Geometry table extended with the contact mechanics fields, cached on disk.
 
