@@ -432,14 +432,13 @@ def _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_
 
 @njit
 def _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps, ss,
-                    cand):
+                    cand, o):
     """Check wheel k for a contact jump at the converged (z, roll) = (x[2], x[3]).
 
     Does another tread candidate penetrate? If so x[k] and mode[k] take it (an edge contact on
     the region boundary, or the stationary point NR finds from the candidate) and True is
-    returned.
+    returned. ``o`` (16,) is scratch for :func:`_point`.
     """
-    o = np.empty(16)
     n = _scan(k, y, x[2], x[3], psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
               gp, gaps, ss)
     m = _local_minima(gaps, ss, n, cand, 16)
@@ -475,6 +474,7 @@ def _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_
     NR failed.
     """
     it_total = 0
+    o = np.empty(16)
     for _restart in range(8):
         xs = x.copy()
         it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
@@ -492,7 +492,7 @@ def _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_
             continue
         for k in range(2):
             if _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi,
-                               gaps, ss, cand):
+                               gaps, ss, cand, o):
                 changed = True
         if not changed:
             break
