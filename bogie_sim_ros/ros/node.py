@@ -214,9 +214,17 @@ class BogieSimNode(Node):
     def set_parameters(self, parameter_list):
         """Set parameters one by one, each first checked against the schema.
 
-        rclpy applies the descriptors (type, range) before the on-set callbacks, so its
-        generic message ("Wrong parameter type", "out of range") would pre-empt the schema's
-        reason; checked here first, a refused value gets ``validate_value``'s one line.
+        Why an override and not only the public callbacks: Jazzy's rclpy checks the
+        descriptors (static type, FloatingPointRange / IntegerRange) in
+        ``_set_parameters_atomically_common`` before it calls any on-set callback, so its
+        generic reason ("Wrong parameter type, expected 'Type.DOUBLE'", "out of range Min: ...")
+        would pre-empt the schema's; a pre-set callback (``add_pre_set_parameters_callback``)
+        may only rewrite the list, and an emptied list is refused with rclpy's own words
+        ("parameter list cannot be empty"). Dropping the ranges and types from the descriptors
+        would lose what ``ros2 param describe`` and rqt show. So the one public entry the
+        parameter service calls is wrapped: checked here first, a refused value gets
+        ``validate_value``'s one line; an accepted one goes through rclpy unchanged (descriptors,
+        on-set and post-set callbacks, parameter events).
         """
         results = []
         for param in parameter_list:

@@ -29,10 +29,14 @@ def _checked_overrides(node, sources: dict) -> dict:
     empty list, as ``ros2 param dump`` writes it (``times: []``), reaches us as no value (rcl's
     parser gives it no type): it is taken as the empty list it was.
 
-    rclpy keeps the overrides in ``Node._parameter_overrides``: Jazzy has no public accessor,
-    and ``automatically_declare_parameters_from_overrides`` refuses exactly those typeless
-    empty lists. If that attribute ever goes away, declaration still works and only these
-    friendlier messages are lost.
+    Why the private ``Node._parameter_overrides``: a misspelt key is found only by listing the
+    names given, and Jazzy's rclpy has no public accessor for them (``list_parameters`` and
+    ``get_parameters_by_prefix`` see declared parameters only; ``declare_parameter`` takes an
+    override of a wrong type with rclpy's own wording, or raises on it). Declaring every
+    override automatically (``automatically_declare_parameters_from_overrides``) would list
+    them, but refuses exactly the typeless empty lists ``ros2 param dump`` writes. The
+    attribute is read with ``getattr``: if it ever goes away, declaration still works and only
+    these one-line messages and the misspelt-key check are lost.
     """
     overrides = getattr(node, '_parameter_overrides', None)
     if not isinstance(overrides, dict):
