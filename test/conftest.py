@@ -10,7 +10,6 @@ ros_harness.
 import pytest
 
 DEFAULT_CLIENT_TOPICS = ('/wheelset_0/odom', '/wheelset_0/brake_torque', '/diagnostics')
-NODE_START_TIMEOUT = 120.0  # s: a first start on an empty cache builds tables and compiles
 
 
 @pytest.fixture(scope='module')
@@ -30,15 +29,8 @@ def node(domain):
 
 @pytest.fixture(scope='module')
 def client(request, domain, node):
-    from ros_harness import RosClient
+    from ros_harness import started_client
 
-    c = RosClient(domain)
     topics = getattr(request.module, 'CLIENT_TOPICS', DEFAULT_CLIENT_TOPICS)
-    try:
-        c.wait_for_topics(topics, timeout=NODE_START_TIMEOUT)
-    except AssertionError:
-        print(node.output())
-        c.close()
-        raise
-    yield c
-    c.close()
+    with started_client(domain, topics, node) as c:
+        yield c

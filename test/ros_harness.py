@@ -5,6 +5,7 @@ discovery to this machine, so test runs never see other developers' nodes (nor e
 Nodes run as ``python -m ...`` subprocesses; :class:`NodeProcess` kills them on teardown.
 Synchronisation is by waiting on conditions (:meth:`RosClient.wait_for`), never by sleeping.
 """
+import contextlib
 import os
 from pathlib import Path
 import random
@@ -21,6 +22,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
+
+#: s a node may take to show its topics: a first start on an empty cache builds the contact
+#: tables and compiles the kernels (measured 38.5 s on the 2-core machine, issue 17; 3x margin
+#: for a busy machine).
+NODE_START_TIMEOUT = 120.0
 
 # Reliable, deep enough that a test reading a burst of lock-step messages loses none.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -188,7 +194,7 @@ class RosClient:
     def topic_types(self) -> dict:
         return dict(self.node.get_topic_names_and_types())
 
-    def wait_for_topics(self, topics, timeout: float = 60.0) -> None:
+    def wait_for_topics(self, topics, timeout: float = NODE_START_TIMEOUT) -> None:
         self.wait_for(lambda: all(t in self.topic_types() for t in topics), timeout,
                       f'topics {sorted(topics)}')
 
@@ -231,3 +237,20 @@ def wait_process_exit(proc: NodeProcess, timeout: float = 60.0) -> int:
         return proc.proc.wait(timeout)
     except subprocess.TimeoutExpired as exc:
         raise AssertionError(f'{proc.cmd} did not exit within {timeout:g} s') from exc
+
+
+@contextlib.contextmanager
+def started_client(domain: int, topics, *procs):
+    """A :class:`RosClient` that has waited for ``topics`` (the nodes ``procs`` started);
+    on a timeout the nodes' output is printed and the AssertionError raised. Closed on exit."""
+    client = RosClient(domain)
+    try:
+        try:
+            client.wait_for_topics(topics)
+        except AssertionError:
+            for proc in procs:
+                print(proc.output()[-3000:])
+            raise
+        yield client
+    finally:
+        client.close()

@@ -7,13 +7,12 @@ mu = 0.1 over all the track it covers (the right rail keeps friction_coefficient
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.parameter import Parameter
-from ros_harness import NodeProcess, RosClient
+from ros_harness import NodeProcess, started_client
 from std_msgs.msg import Float64
 
 pytestmark = pytest.mark.ros
 
 NODE = '/bogie_sim'
-NODE_START_TIMEOUT = 120.0   # s: a first start on an empty cache builds tables and compiles
 ZONE_ARGS = ['-p', 'adhesion_zones.start:=[-5.0]', '-p', 'adhesion_zones.end:=[5000.0]',
              '-p', 'adhesion_zones.friction_coefficient:=[0.1]',
              '-p', 'adhesion_zones.rail:=[left]']
@@ -21,17 +20,9 @@ ZONE_ARGS = ['-p', 'adhesion_zones.start:=[-5.0]', '-p', 'adhesion_zones.end:=[5
 
 @pytest.fixture(scope='module')
 def zone_client(domain):
-    with NodeProcess(domain, ros_args=ZONE_ARGS) as proc:
-        c = RosClient(domain)
-        try:
-            c.wait_for_topics(['/wheelset_0/adhesion', '/diagnostics'],
-                              timeout=NODE_START_TIMEOUT)
-        except AssertionError:
-            print(proc.output())
-            c.close()
-            raise
+    with (NodeProcess(domain, ros_args=ZONE_ARGS) as proc,
+          started_client(domain, ['/wheelset_0/adhesion', '/diagnostics'], proc) as c):
         yield c
-        c.close()
 
 
 def _diag_values(array: DiagnosticArray, suffix: str) -> dict:

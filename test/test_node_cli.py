@@ -286,7 +286,7 @@ def test_two_wheelset_model_publishes_both_wheelsets():
         try:
             joints = client.record(JointState, '/joint_states')
             speed1 = client.record(Float64, '/wheelset_1/speed')
-            client.wait_for_topics(['/wheelset_1/odom', '/wheelset_1/brake_torque'], 120.0)
+            client.wait_for_topics(['/wheelset_1/odom', '/wheelset_1/brake_torque'])
             client.wait_for(lambda: client.node.count_publishers('/joint_states'),
                             what='joint_states publisher')
             client.spin_for(0.2)
@@ -340,7 +340,7 @@ def test_controller_restart_is_picked_up_again():
         procs = []
         try:
             joints = client.record(JointState, '/joint_states')
-            client.wait_for_topics(['/joint_states', '/wheelset_0/brake_torque'], 120.0)
+            client.wait_for_topics(['/joint_states', '/wheelset_0/brake_torque'])
 
             def step():
                 n = len(joints)

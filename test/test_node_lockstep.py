@@ -50,7 +50,7 @@ def wagons():
         rec[('b', ta)] = client.record(msg_type, f'/wagon2/{tb}', RELIABLE_QOS)
     rec['diag'] = client.record(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
     try:
-        client.wait_for_topics(['/wagon1/wheelset_0/speed', '/wagon2/wheel_joints'], 120.0)
+        client.wait_for_topics(['/wagon1/wheelset_0/speed', '/wagon2/wheel_joints'])
         client.wait_for(lambda: all(client.node.count_publishers(f'/wagon{n}/{t}') for n, t in (
             (1, 'wheelset_0/odom'), (2, 'wheelset_0/odom'))), what='publishers')
         client.wait_for(lambda: client.node.count_subscribers('/wagon1/wheelset_0/lateral_force')

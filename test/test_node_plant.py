@@ -24,7 +24,7 @@ def sims():
     try:
         client.wait_for_topics([f'{NS}/wheelset_1/sensor/pulse_count',
                                 f'{NS}/wheelset_0/brake_cylinder_pressure',
-                                '/torque/wheelset_0/sensor/angular_velocity'], timeout=120.0)
+                                '/torque/wheelset_0/sensor/angular_velocity'])
     except AssertionError:
         print(pneumatic.output()[-3000:], torque.output()[-3000:])
         raise

@@ -58,7 +58,7 @@ def sim():
     node = NodeProcess(domain, ['--paused'])
     client = RosClient(domain)
     try:
-        client.wait_for_topics(TOPICS, timeout=120.0)
+        client.wait_for_topics(TOPICS)
         client.wait_for(lambda: all(client.node.count_publishers(t) for t in TOPICS),
                         what='publishers')
     except AssertionError:

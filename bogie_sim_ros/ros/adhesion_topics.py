@@ -26,7 +26,7 @@ class AdhesionTopics:
         self._pubs = [node.create_publisher(Float64, f'wheelset_{i}/adhesion', STATE_QOS)
                       for i in range(num_wheelsets)]
 
-    def publish(self, sim, stamp) -> None:   # noqa: ARG002 - Float64 carries no stamp
+    def publish(self, sim, stamp) -> None:   # (stamp unused: Float64 carries none)
         """Publish the mean friction coefficient of both rails for every wheelset."""
         for pub, ws in zip(self._pubs, sim.wheelsets, strict=True):
             left, right = ws.friction_coefficients
