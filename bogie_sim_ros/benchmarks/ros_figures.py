@@ -207,6 +207,99 @@ def _window(client, proc, seconds: float) -> dict:
     return {k: _diag_int(d1, k) - _diag_int(d0, k) for k in ('overruns', 'resyncs')}
 
 
+def _stop_node(proc) -> None:
+    """SIGINT (the node shuts down cleanly), then kill after 10 s."""
+    if proc.poll() is None:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _measure(client, proc, duration: float, t_first: float, rep, suffix: str) -> dict:
+    """Observe the running node for ``duration`` s: odom receive times, omega, the simulator
+    diagnostics before and after, the brake-step probes, RSS and CPU (raw, for
+    :func:`_report_node`)."""
+    time.sleep(2.0)  # settle: discovery, first-step compile/cache load, resync
+    rep.add(f'load_average_1min_before_node{suffix}', load_average())
+    with client.lock:
+        diag0 = client.diag[-1][1]
+        client.record = True
+    cpu0 = _cpu_seconds(proc.pid)
+    t_end = time.monotonic() + duration
+    rng = random.Random(7)
+    probes = []
+    rss_warm = float('nan')
+    time.sleep(0.2)
+    while time.monotonic() < t_end - PROBE_ON - 0.2:
+        probes.append(client.publish_brake(PROBE_TORQUE))
+        time.sleep(PROBE_ON)
+        client.publish_brake(0.0)
+        time.sleep(PROBE_OFF + rng.uniform(0.0, 0.01))
+        if math.isnan(rss_warm) and time.perf_counter() - t_first >= 10.0:
+            rss_warm = _rss_mb(proc.pid)  # as `ps` shows it 10 s after start
+    while time.monotonic() < t_end:
+        time.sleep(0.05)
+    with client.lock:
+        client.record = False
+    cpu = (_cpu_seconds(proc.pid) - cpu0) / (duration - (t_end - time.monotonic()))
+    n_diag = len(client.diag)
+    client.wait_for(lambda: len(client.diag) > n_diag, 3.0)
+    rss_peak = _vm_hwm_mb(proc.pid)
+    with client.lock:
+        odom = list(client.odom)
+        omega = list(client.omega)
+        diag1 = client.diag[-1][1]
+    return {'odom': odom, 'omega': omega, 'diag0': diag0, 'diag1': diag1, 'probes': probes,
+            'rss_warm': rss_warm, 'rss_peak': rss_peak, 'cpu': cpu,
+            'load_after': load_average(), 'scheduling': diag1.get('scheduling', '?')}
+
+
+def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
+    """The figures of one :func:`_measure` window: publish jitter and lateness, overruns,
+    command latency, memory and CPU."""
+    odom, diag0, diag1 = obs['odom'], obs['diag0'], obs['diag1']
+    recv = np.array([o[0] for o in odom], dtype=np.int64)
+    src = np.array([o[1] for o in odom], dtype=np.int64)
+    stamp = np.array([o[2] for o in odom], dtype=np.int64)
+    period_ms = 10.0
+    jitter = np.abs(np.diff(recv) * 1e-6 - period_ms)
+    src_jitter = np.abs(np.diff(src) * 1e-6 - period_ms)
+    lateness = (recv - stamp) * 1e-6
+    lateness -= lateness.min()
+    physics_steps = int(round(duration * 1000))
+    rep.add(f'publish_messages{suffix}', len(odom))
+    rep.detail(f'publish_messages_expected{suffix}', int(round(duration * 100)))
+    rep.add(f'publish_jitter_ms_p50{suffix}', percentile(jitter, 50), 'ms')
+    rep.add(f'publish_jitter_ms_p99{suffix}', percentile(jitter, 99), 'ms')
+    rep.add(f'publish_jitter_ms_max{suffix}', float(jitter.max()), 'ms')
+    rep.add(f'publish_source_jitter_ms_p99{suffix}', percentile(src_jitter, 99), 'ms')
+    rep.add(f'publish_lateness_ms_p99{suffix}', percentile(lateness, 99), 'ms')
+    rep.add(f'publish_lateness_ms_max{suffix}', float(lateness.max()), 'ms')
+    over = _diag_int(diag1, 'overruns') - _diag_int(diag0, 'overruns')
+    rep.add(f'overruns{suffix}', over)
+    rep.add(f'overruns_percent_of_steps{suffix}', 100.0 * over / physics_steps, '%')
+    rep.add(f'resyncs{suffix}', _diag_int(diag1, 'resyncs') - _diag_int(diag0, 'resyncs'))
+    rep.detail(f'overruns_since_start{suffix}', _diag_int(diag1, 'overruns'))
+    rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
+    rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
+    rep.add(f'node_scheduling{suffix}', obs['scheduling'])
+    lat = [_latency(obs['omega'], t, PROBE_THRESHOLD) for t in obs['probes']]
+    found = [v for v in lat if v is not None]
+    rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
+    if found:
+        rep.add(f'command_latency_ms_p50{suffix}', percentile(found, 50), 'ms')
+        rep.add(f'command_latency_ms_p99{suffix}', percentile(found, 99), 'ms')
+        rep.add(f'command_latency_ms_max{suffix}', float(max(found)), 'ms')
+    rep.detail(f'command_latency_ms{suffix}', found)
+    rep.add(f'node_rss_mb{suffix}', obs['rss_warm'], 'MB')
+    rep.add(f'node_peak_rss_mb{suffix}', obs['rss_peak'], 'MB')
+    rep.add(f'node_cpu_percent{suffix}', 100.0 * obs['cpu'], '%')
+    rep.add(f'load_average_1min_after_node{suffix}', obs['load_after'])
+
+
 def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=()):
     """The node at real_time_factor 1.0, 100 Hz publish, observed for ``duration`` s.
 
@@ -240,38 +333,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
         rep.add(f'node_first_message_s{suffix}', t_first - t_launch, 's')
         rep.detail(f'observer_scheduling{suffix}', client.scheduling)
         with load:
-            time.sleep(2.0)  # settle: discovery, first-step compile/cache load, resync
-            rep.add(f'load_average_1min_before_node{suffix}', load_average())
-            with client.lock:
-                diag0 = client.diag[-1][1]
-                client.record = True
-            cpu0 = _cpu_seconds(proc.pid)
-            t_end = time.monotonic() + duration
-            rng = random.Random(7)
-            probes = []
-            rss_warm = float('nan')
-            time.sleep(0.2)
-            while time.monotonic() < t_end - PROBE_ON - 0.2:
-                probes.append(client.publish_brake(PROBE_TORQUE))
-                time.sleep(PROBE_ON)
-                client.publish_brake(0.0)
-                time.sleep(PROBE_OFF + rng.uniform(0.0, 0.01))
-                if math.isnan(rss_warm) and time.perf_counter() - t_first >= 10.0:
-                    rss_warm = _rss_mb(proc.pid)  # as `ps` shows it 10 s after start
-            while time.monotonic() < t_end:
-                time.sleep(0.05)
-            with client.lock:
-                client.record = False
-            cpu = (_cpu_seconds(proc.pid) - cpu0) / (duration - (t_end - time.monotonic()))
-            n_diag = len(client.diag)
-            client.wait_for(lambda: len(client.diag) > n_diag, 3.0)
-            rss_peak = _vm_hwm_mb(proc.pid)
-            with client.lock:
-                odom = list(client.odom)
-                omega = list(client.omega)
-                diag1 = client.diag[-1][1]
-            load_after = load_average()
-            scheduling = diag1.get('scheduling', '?')
+            obs = _measure(client, proc, duration, t_first, rep, suffix)
         if flood:
             flood_result = _flood(client, proc, env)
         if proc.poll() is not None:
@@ -279,52 +341,10 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     finally:
         if client is not None:
             client.close()
-        if proc.poll() is None:
-            proc.send_signal(2)  # SIGINT: the node shuts down cleanly
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        _stop_node(proc)
         log.close()
 
-    recv = np.array([o[0] for o in odom], dtype=np.int64)
-    src = np.array([o[1] for o in odom], dtype=np.int64)
-    stamp = np.array([o[2] for o in odom], dtype=np.int64)
-    period_ms = 10.0
-    jitter = np.abs(np.diff(recv) * 1e-6 - period_ms)
-    src_jitter = np.abs(np.diff(src) * 1e-6 - period_ms)
-    lateness = (recv - stamp) * 1e-6
-    lateness -= lateness.min()
-    physics_steps = int(round(duration * 1000))
-    rep.add(f'publish_messages{suffix}', len(odom))
-    rep.detail(f'publish_messages_expected{suffix}', int(round(duration * 100)))
-    rep.add(f'publish_jitter_ms_p50{suffix}', percentile(jitter, 50), 'ms')
-    rep.add(f'publish_jitter_ms_p99{suffix}', percentile(jitter, 99), 'ms')
-    rep.add(f'publish_jitter_ms_max{suffix}', float(jitter.max()), 'ms')
-    rep.add(f'publish_source_jitter_ms_p99{suffix}', percentile(src_jitter, 99), 'ms')
-    rep.add(f'publish_lateness_ms_p99{suffix}', percentile(lateness, 99), 'ms')
-    rep.add(f'publish_lateness_ms_max{suffix}', float(lateness.max()), 'ms')
-    over = _diag_int(diag1, 'overruns') - _diag_int(diag0, 'overruns')
-    rep.add(f'overruns{suffix}', over)
-    rep.add(f'overruns_percent_of_steps{suffix}', 100.0 * over / physics_steps, '%')
-    rep.add(f'resyncs{suffix}', _diag_int(diag1, 'resyncs') - _diag_int(diag0, 'resyncs'))
-    rep.detail(f'overruns_since_start{suffix}', _diag_int(diag1, 'overruns'))
-    rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
-    rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
-    rep.add(f'node_scheduling{suffix}', scheduling)
-    lat = [v for v in (_latency(omega, t, PROBE_THRESHOLD) for t in probes)]
-    found = [v for v in lat if v is not None]
-    rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
-    if found:
-        rep.add(f'command_latency_ms_p50{suffix}', percentile(found, 50), 'ms')
-        rep.add(f'command_latency_ms_p99{suffix}', percentile(found, 99), 'ms')
-        rep.add(f'command_latency_ms_max{suffix}', float(max(found)), 'ms')
-    rep.detail(f'command_latency_ms{suffix}', found)
-    rep.add(f'node_rss_mb{suffix}', rss_warm, 'MB')
-    rep.add(f'node_peak_rss_mb{suffix}', rss_peak, 'MB')
-    rep.add(f'node_cpu_percent{suffix}', 100.0 * cpu, '%')
-    rep.add(f'load_average_1min_after_node{suffix}', load_after)
+    _report_node(rep, suffix, duration, obs)
     if flood_result is not None:
         quiet, flooded, sent = flood_result
         rep.add('command_flood_quiet_overruns', quiet['overruns'])
@@ -387,13 +407,7 @@ def bench_node_cold(rep, params=()):
         finally:
             if client is not None:
                 client.close()
-            if proc.poll() is None:
-                proc.send_signal(2)
-                try:
-                    proc.wait(timeout=10.0)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            _stop_node(proc)
             log.close()
         with open(log.name, encoding='utf-8', errors='replace') as f:
             rep.detail('node_cold_start_log', f.read()[-4000:])
