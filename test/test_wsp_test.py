@@ -431,7 +431,7 @@ def test_low_adhesion_scenario_file_with_the_example_wsp(tmp_path, capsys):
 def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
     """SIGINT to a running campaign (2 processes): exit 130, report and JSON of the runs done,
     marked incomplete. The signal is sent once the command says the runs have started (a line
-    on stderr), not after a sleep."""
+    on stderr), not after a sleep, and only once: the first Ctrl-C must be acted on."""
     import signal
     import subprocess
     import sys
@@ -446,17 +446,10 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
     try:
         line = proc.stderr.readline()
         assert 'run(s) on 2 job(s)' in line, line + proc.stderr.read()
-        # Ctrl-C; once more if the campaign is still running after 20 s (seen once under
-        # load: the first SIGINT, sent while the worker pool started, was not acted on)
-        for _ in range(5):
-            proc.send_signal(signal.SIGINT)
-            try:
-                out, err = proc.communicate(timeout=20)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        else:
-            out, err = proc.communicate(timeout=300)
+        # one Ctrl-C, as a user presses it; the runs in progress (about 2 s each) finish
+        # unseen, so 120 s is a hang, not a slow machine
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -6,10 +6,12 @@ the run index and the conditions drawn for it from (seed, index). Where it runs 
 result, so a campaign gives the same JSON for the same seed on any of them. The results are
 put in run-index order before anything is written.
 """
+import contextlib
 import math
 import os
 import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -80,6 +82,28 @@ class _Progress:
             self.stream.flush()
 
 
+@contextlib.contextmanager
+def _sigint_as_flag():
+    """Turn Ctrl-C into an event the run loop polls, for the duration of the block.
+
+    Python raises KeyboardInterrupt wherever the main thread is when the signal lands; inside
+    concurrent.futures' own locks (a ``wait`` holding the futures' conditions, a ``submit``
+    starting workers) it can leave the pool's manager thread blocked, and the campaign then
+    ignored the first Ctrl-C (seen once under load; CPython issue 125886 describes the family).
+    A flag checked between waits stops the pool at a point where its state is whole. Outside
+    the main thread no handler can be installed: the event is never set there.
+    """
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _execute_local(tasks, jobs, on_result):
     """Run tasks on ``jobs`` local processes (in this process for 1); stop on Ctrl-C."""
     if jobs <= 1 or len(tasks) <= 1:
@@ -88,16 +112,20 @@ def _execute_local(tasks, jobs, on_result):
         return
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), initializer=_worker_init)
-    try:
-        pending = {pool.submit(run_task, task) for task in tasks}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in sorted(done, key=id):
-                on_result(fut.result())
-    finally:
-        # on Ctrl-C (or any error) drop what has not started; running ones finish unseen
-        pool.shutdown(wait=True, cancel_futures=True)
+    with _sigint_as_flag() as stop:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), initializer=_worker_init)
+        try:
+            pending = {pool.submit(run_task, task) for task in tasks}
+            while pending and not stop.is_set():
+                # a short timeout so that a Ctrl-C is seen within 0.2 s, not after a run
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for fut in sorted(done, key=id):
+                    on_result(fut.result())
+        finally:
+            # on Ctrl-C (or any error) drop what has not started; running ones finish unseen
+            pool.shutdown(wait=True, cancel_futures=True)
+    if stop.is_set():
+        raise KeyboardInterrupt
 
 
 def _connect_dask(address):
