@@ -126,6 +126,26 @@ _TOL_PAR = 1e-10
 _MAX_ITER = 40
 _SCAN_STEP = 0.1e-3
 
+# slots of the silhouette point ``o`` that _point fills (16 floats); wheelset-centred track axes
+_PT_POINT = 0        # 3: wheel point relative to the wheelset centre, m
+_PT_GAP = 3          # e1: vertical gap wheel - rail, m (negative = penetration)
+_PT_PARALLEL = 4     # e2: normal parallelism residual n_y + h' n_z
+_PT_RADIUS = 5       # wheel radius r at S, m
+_PT_DRADIUS = 6      # dr/ds2 (profile slope, signed by side)
+_PT_DDRADIUS = 7     # d2r/ds2^2, 1/m
+_PT_RAIL_SLOPE = 8   # rail dh/dy in track axes
+_PT_RAIL_CURV = 9    # rail h'', 1/m
+_PT_RAIL_T = 10      # rail lateral coordinate t (from the gauge point), m
+_PT_RAIL_NORMAL = 11  # 3: rail unit normal (into the wheel), track axes
+_PT_WHEEL_NX = 14    # x component of the wheel normal (zero by construction: a check)
+_PT_S1 = 15          # wheel angular coordinate s1 of the silhouette point, rad
+_N_PT = 16
+
+# columns of the candidate rows that _local_minima fills
+_C_GAP = 0           # vertical gap at the minimum, m
+_C_S = 1             # profile coordinate S of the minimum, m
+_C_INTERIOR = 2      # 1.0 an interior minimum, 0.0 an end point of the scanned region
+
 
 def field_index(side: int, field: int) -> int:
     """Index into ``values`` of per-side ``field`` (an ``F_*`` below ``N_SIDE_FIELDS``)."""
@@ -145,12 +165,7 @@ def _spl(c, s0, ds, s):
 
 @njit
 def _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o):
-    """Silhouette point of wheel k at profile coordinate S; fills o[0:16].
-
-    o: 0-2 point rel. centre (track), 3 e1 (vertical gap), 4 e2 (parallelism), 5 r,
-    6 dr/ds2, 7 d2r/ds2^2, 8 rail dh/dy (track), 9 rail h'', 10 rail t, 11-13 rail normal,
-    14 wheel normal x (check), 15 s1.
-    """
+    """Silhouette point of wheel k at profile coordinate S; fills o (slots ``_PT_*``)."""
     sig = 1.0 if k == 0 else -1.0
     F, dF, ddF = _spl(wc, ws0, wds, S)
     r = gp[2] + F
@@ -180,29 +195,29 @@ def _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o):
     t = sig * (y + py) - gp[1]
     h, dh, ddh = _spl(rc, rs0, rds, t)
     dhdy = sig * dh
-    o[0] = px
-    o[1] = py
-    o[2] = pz
-    o[3] = z + pz - h
-    o[4] = wny + dhdy * wnz
-    o[5] = r
-    o[6] = rp
-    o[7] = ddF
-    o[8] = dhdy
-    o[9] = ddh
-    o[10] = t
+    o[_PT_POINT] = px
+    o[_PT_POINT + 1] = py
+    o[_PT_POINT + 2] = pz
+    o[_PT_GAP] = z + pz - h
+    o[_PT_PARALLEL] = wny + dhdy * wnz
+    o[_PT_RADIUS] = r
+    o[_PT_DRADIUS] = rp
+    o[_PT_DDRADIUS] = ddF
+    o[_PT_RAIL_SLOPE] = dhdy
+    o[_PT_RAIL_CURV] = ddh
+    o[_PT_RAIL_T] = t
     m = math.sqrt(1.0 + dhdy * dhdy)
-    o[11] = 0.0
-    o[12] = -dhdy / m
-    o[13] = 1.0 / m
-    o[14] = wnx
-    o[15] = s1
+    o[_PT_RAIL_NORMAL] = 0.0
+    o[_PT_RAIL_NORMAL + 1] = -dhdy / m
+    o[_PT_RAIL_NORMAL + 2] = 1.0 / m
+    o[_PT_WHEEL_NX] = wnx
+    o[_PT_S1] = s1
 
 
 @njit
 def _scan(k, y, z, phi, psi, s_lo, s_hi, step, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss):
     """Vertical gap along the silhouette of wheel k for S in [s_lo, s_hi]; returns count."""
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     n = int((s_hi - s_lo) / step) + 1
     if n > gaps.shape[0]:
         n = gaps.shape[0]
@@ -213,7 +228,7 @@ def _scan(k, y, z, phi, psi, s_lo, s_hi, step, wc, ws0, wds, rc, rs0, rds, gp, g
         _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
         ss[i] = S
         # off the rail profile (beyond a near-vertical flank) there is no rail below: no contact
-        gaps[i] = o[3] if (o[10] >= t_lo and o[10] <= t_hi) else 1.0
+        gaps[i] = o[_PT_GAP] if (o[_PT_RAIL_T] >= t_lo and o[_PT_RAIL_T] <= t_hi) else 1.0
     return n
 
 
@@ -280,14 +295,14 @@ def _local_minima(gaps, ss, n, cand, max_c):
         right = gaps[i + 1] if i < n - 1 else 1e9
         if gaps[i] <= left and gaps[i] < right and gaps[i] < 0.5:
             if m < max_c:
-                cand[m, 0] = gaps[i]
-                cand[m, 1] = ss[i]
-                cand[m, 2] = 1.0 if (i > 0 and i < n - 1) else 0.0
+                cand[m, _C_GAP] = gaps[i]
+                cand[m, _C_S] = ss[i]
+                cand[m, _C_INTERIOR] = 1.0 if (i > 0 and i < n - 1) else 0.0
                 m += 1
     # insertion sort on gap
     for i in range(1, m):
         j = i
-        while j > 0 and cand[j, 0] < cand[j - 1, 0]:
+        while j > 0 and cand[j, _C_GAP] < cand[j - 1, 0]:
             for q in range(3):
                 tmp = cand[j, q]
                 cand[j, q] = cand[j - 1, q]
@@ -299,15 +314,15 @@ def _local_minima(gaps, ss, n, cand, max_c):
 @njit
 def _stationary(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi):
     """1-D NR for e2(S) = 0 with z, roll fixed; returns (S, converged)."""
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     hs = 1e-7
     for _ in range(_MAX_ITER):
         _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        e = o[4]
+        e = o[_PT_PARALLEL]
         if abs(e) < _TOL_PAR:
             return S, True
         _point(k, S + hs, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        de = (o[4] - e) / hs
+        de = (o[_PT_PARALLEL] - e) / hs
         if de == 0.0:
             return S, False
         dS = -e / de
@@ -328,7 +343,7 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
     ``mode[k]`` 0: stationary contact (e1 = e2 = 0); 1: edge contact of the tread region at the
     fixed S = x[k] (e1 = 0 only; the wheel rests on the region boundary).
     """
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     res = np.empty(4)
     r2 = np.empty(4)
     jac = np.empty((4, 4))
@@ -338,8 +353,8 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
     for it in range(_MAX_ITER):
         for k in range(2):
             _point(k, x[k], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-            res[2 * k] = o[3]
-            res[2 * k + 1] = o[4] if mode[k] == 0 else x[k] - sfix[k]
+            res[2 * k] = o[_PT_GAP]
+            res[2 * k + 1] = o[_PT_PARALLEL] if mode[k] == 0 else x[k] - sfix[k]
         if (abs(res[0]) < _TOL_GAP and abs(res[2]) < _TOL_GAP and abs(res[1]) < _TOL_PAR
                 and abs(res[3]) < _TOL_PAR):
             return it
@@ -348,8 +363,8 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
             xs[j] += hstep
             for k in range(2):
                 _point(k, xs[k], y, xs[2], xs[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                r2[2 * k] = o[3]
-                r2[2 * k + 1] = o[4] if mode[k] == 0 else xs[k] - sfix[k]
+                r2[2 * k] = o[_PT_GAP]
+                r2[2 * k + 1] = o[_PT_PARALLEL] if mode[k] == 0 else xs[k] - sfix[k]
             for i in range(4):
                 jac[i, j] = (r2[i] - res[i]) / hstep
         dx = np.linalg.solve(jac, -res)
@@ -364,23 +379,23 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
 
 @njit
 def _fill_side(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out, base):
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-    out[base + 0] = o[0]
-    out[base + 1] = o[1]
-    out[base + 2] = o[2]
-    out[base + 3] = o[11]
-    out[base + 4] = o[12]
-    out[base + 5] = o[13]
-    out[base + 6] = o[5]
+    out[base + F_TREAD_POINT] = o[_PT_POINT]
+    out[base + F_TREAD_POINT + 1] = o[_PT_POINT + 1]
+    out[base + F_TREAD_POINT + 2] = o[_PT_POINT + 2]
+    out[base + F_TREAD_NORMAL] = o[_PT_RAIL_NORMAL]
+    out[base + F_TREAD_NORMAL + 1] = o[_PT_RAIL_NORMAL + 1]
+    out[base + F_TREAD_NORMAL + 2] = o[_PT_RAIL_NORMAL + 2]
+    out[base + F_TREAD_RADIUS] = o[_PT_RADIUS]
     sig = 1.0 if k == 0 else -1.0
-    out[base + 7] = math.atan(sig * o[8])
-    rp = o[6]
-    out[base + 8] = 1.0 / (o[5] * math.sqrt(1.0 + rp * rp))
-    out[base + 9] = -o[7] / (1.0 + rp * rp) ** 1.5
-    dh = o[8]
-    out[base + 10] = -o[9] / (1.0 + dh * dh) ** 1.5
-    return o[3], o[10], o[13]
+    out[base + F_TREAD_ANGLE] = math.atan(sig * o[_PT_RAIL_SLOPE])
+    rp = o[_PT_DRADIUS]
+    out[base + F_TREAD_CURV_WHEEL_ROLL] = 1.0 / (o[_PT_RADIUS] * math.sqrt(1.0 + rp * rp))
+    out[base + F_TREAD_CURV_WHEEL_LAT] = -o[_PT_DDRADIUS] / (1.0 + rp * rp) ** 1.5
+    dh = o[_PT_RAIL_SLOPE]
+    out[base + F_TREAD_CURV_RAIL] = -o[_PT_RAIL_CURV] / (1.0 + dh * dh) ** 1.5
+    return o[_PT_GAP], o[_PT_RAIL_T], o[_PT_RAIL_NORMAL + 2]
 
 
 @njit
@@ -423,8 +438,8 @@ def _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_
         n = _scan(k, y, z, phi, psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
                   gp, gaps, ss)
         m = _local_minima(gaps, ss, n, cand, 16)
-        x[k] = cand[0, 1] if m > 0 else (x0[k] if use_x0 else 0.0)
-        mode[k] = 1 if (m > 0 and cand[0, 2] == 0.0) else 0
+        x[k] = cand[0, _C_S] if m > 0 else (x0[k] if use_x0 else 0.0)
+        mode[k] = 1 if (m > 0 and cand[0, _C_INTERIOR] == 0.0) else 0
     x[2] = z
     x[3] = phi
     return True
@@ -443,21 +458,21 @@ def _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_
               gp, gaps, ss)
     m = _local_minima(gaps, ss, n, cand, 16)
     for c in range(m):
-        if abs(cand[c, 1] - x[k]) < 0.5e-3 or cand[c, 0] > 1e-6:
+        if abs(cand[c, _C_S] - x[k]) < 0.5e-3 or cand[c, _C_GAP] > 1e-6:
             continue
-        if cand[c, 2] == 0.0:      # region boundary: edge contact if it penetrates
-            _point(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-            if o[3] < -1e-9:
-                x[k] = cand[c, 1]
+        if cand[c, _C_INTERIOR] == 0.0:      # region boundary: edge contact if it penetrates
+            _point(k, cand[c, _C_S], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+            if o[_PT_GAP] < -1e-9:
+                x[k] = cand[c, _C_S]
                 mode[k] = 1
                 return True
             continue
-        Sc, ok = _stationary(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp,
+        Sc, ok = _stationary(k, cand[c, _C_S], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp,
                              s_lo[k], s_hi[k])
         if not ok or abs(Sc - x[k]) < 1e-5 or Sc < s_lo[k] or Sc > s_hi[k]:
             continue
         _point(k, Sc, y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        if o[3] < -1e-9:
+        if o[_PT_GAP] < -1e-9:
             x[k] = Sc
             mode[k] = 0
             return True
@@ -474,7 +489,7 @@ def _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_
     NR failed.
     """
     it_total = 0
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     for _restart in range(8):
         xs = x.copy()
         it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
@@ -517,23 +532,23 @@ def _fill_flange_region(k, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, split
         out[_A_T_FLANGE + k] = math.nan
         out[_A_FLANGE_STAT + k] = 0.0
         return
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     n = _scan(k, y, z, phi, psi, s_min, split[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds, gp,
               gaps, ss)
     m = _local_minima(gaps, ss, n, cand, 16)
     Sf = split[k]
     _point(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-    best = o[3]
+    best = o[_PT_GAP]
     stat = 0.0
     for c in range(m):
-        if cand[c, 2] == 0.0:
+        if cand[c, _C_INTERIOR] == 0.0:
             continue
-        Sc, ok = _stationary(k, cand[c, 1], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
+        Sc, ok = _stationary(k, cand[c, _C_S], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
                              s_min, split[k])
         if ok and Sc <= split[k] and Sc >= s_min:
             _point(k, Sc, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-            if o[3] < best:
-                best = o[3]
+            if o[_PT_GAP] < best:
+                best = o[_PT_GAP]
                 Sf = Sc
                 stat = 1.0
     e1, t, nz = _fill_side(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
