@@ -34,7 +34,7 @@ _used_domains = set()
 
 
 def pick_domain_id() -> int:
-    """A random DDS domain in 100-200 not yet used by this test session."""
+    """Return a random DDS domain in 100-200 not yet used by this test session."""
     while True:
         domain = random.randint(100, 200)
         if domain not in _used_domains:
@@ -74,10 +74,12 @@ class NodeProcess:
         self.returncode = None
 
     def output(self) -> str:
+        """Return everything the node has written to stdout and stderr so far."""
         with open(self._log.name, encoding='utf-8', errors='replace') as f:
             return f.read()
 
     def alive(self) -> bool:
+        """Return whether the node process is still running."""
         return self.proc.poll() is None
 
     def stop(self, sig=signal.SIGINT, timeout: float = 10.0) -> int:
@@ -93,6 +95,7 @@ class NodeProcess:
         return self.returncode
 
     def close(self) -> None:
+        """Stop the node and delete its output file."""
         self.stop()
         self._log.close()
         try:
@@ -101,9 +104,11 @@ class NodeProcess:
             pass
 
     def __enter__(self):
+        """Return the running node process."""
         return self
 
     def __exit__(self, *exc):
+        """Stop the node and delete its output file."""
         self.close()
 
 
@@ -125,6 +130,7 @@ class RosClient:
         self._publishers = {}
 
     def close(self) -> None:
+        """Shut down the executor, the node and the private context."""
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -156,8 +162,11 @@ class RosClient:
         return received
 
     def publisher(self, msg_type, topic: str, qos=RELIABLE_QOS):
-        """A publisher, reused per (topic, QoS): a new one would have to be discovered by the
-        node again before its first (best-effort) message gets through."""
+        """Return a publisher, reused per (topic, QoS).
+
+        A new one would have to be discovered by the node again before its first (best-effort)
+        message gets through.
+        """
         key = (msg_type, topic, qos.reliability)
         if key not in self._publishers:
             self._publishers[key] = self.node.create_publisher(msg_type, topic, qos)
@@ -182,13 +191,16 @@ class RosClient:
                 raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
 
     def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 20.0) -> None:
+        """Wait until ``publisher`` has at least ``count`` matched subscriptions."""
         self.wait_for(lambda: publisher.get_subscription_count() >= count, timeout,
                       f'a subscriber of {publisher.topic_name}')
 
     def topic_types(self) -> dict:
+        """Return the graph's topics and their types, as seen by this node."""
         return dict(self.node.get_topic_names_and_types())
 
     def wait_for_topics(self, topics, timeout: float = 60.0) -> None:
+        """Wait until every topic of ``topics`` is in the graph."""
         self.wait_for(lambda: all(t in self.topic_types() for t in topics), timeout,
                       f'topics {sorted(topics)}')
 

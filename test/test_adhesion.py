@@ -91,8 +91,11 @@ def test_zones_keep_their_mu_under_the_schedule_outside_changes():
 
 # --- cleaning -------------------------------------------------------------------------------
 def run_wheel(a, x0, x1, speed, power, dt, side_power=(1.0, 1.0)):
-    """One contact pair (wheelset 0) rolling from x0 to x1 at ``speed`` with ``power`` W per
-    contact, depositing every step (wheelset 1 far behind, outside the zones, no power)."""
+    """Roll one contact pair (wheelset 0) from x0 to x1 at ``speed``.
+
+    With ``power`` W per contact, depositing every step (wheelset 1 far behind, outside the zones,
+    no power).
+    """
     x = x0
     p = np.array([[power * side_power[0], power * side_power[1]], [0.0, 0.0]])
     while x < x1 - 1e-12:

@@ -1,5 +1,8 @@
-"""Adhesion in `bogie_sim run`: the CSV shows the friction coefficient each contact had; bad
-zone input is one line and exit status 2."""
+"""Adhesion in `bogie_sim run`.
+
+The CSV shows the friction coefficient each contact had; bad zone input is one line and exit status
+2.
+"""
 import csv
 import os
 import subprocess

@@ -34,14 +34,16 @@ def zone_params(**extra):
 
 
 def record(sim, duration, period=1e-3, torque=None):
-    """Sample the run every ``period``: dict of arrays (time, per wheelset track x, V, omega,
-    skid, mu left/right, slip, yaw, creep forces Fx, Fy left/right, normal loads, frictional
-    power)."""
+    """Sample the run every ``period``.
+
+    Dict of arrays (time, per wheelset track x, V, omega, skid, mu left/right, slip, yaw, creep
+    forces Fx, Fy left/right, normal loads, frictional power).
+    """
     if torque is not None:
         for i in range(sim.num_wheelsets):
             sim.set_brake_torque(i, torque)
     rows = []
-    n = int(round(duration / period))
+    n = round(duration / period)
     v_min = sim.params['adhesion.reference_speed_min']
     for _ in range(n):
         sim.advance(period)
@@ -205,7 +207,7 @@ def test_a_zone_on_both_rails_does_not_yaw_the_wheelsets(zone_run):
 
 # --- cleaning ---------------------------------------------------------------------------------
 def _mu_at(r, i, xs):
-    """mu (left) seen by wheelset i when its contact was at each track x of ``xs``."""
+    """Return mu (left) seen by wheelset i when its contact was at each track x of ``xs``."""
     return np.interp(xs, r[f'x{i}'], r[f'mu_left{i}'])
 
 
@@ -223,7 +225,7 @@ def cleaning_runs():
 
 def test_with_cleaning_the_trailing_wheelset_sees_the_rail_the_leading_one_cleaned(
         cleaning_runs):
-    r, sim = cleaning_runs[6000.0]
+    r, _sim = cleaning_runs[6000.0]
     xs = np.linspace(ZONE[0] + 10.0, ZONE[1] - 10.0, 50)
     mu0, mu1 = _mu_at(r, 0, xs), _mu_at(r, 1, xs)
     assert np.all(mu0 == MU_ZONE)                    # the leading wheelset meets it as laid
@@ -348,9 +350,11 @@ VEHICLE = 'config/four_axle_vehicle.yaml'
 
 @pytest.fixture(scope='module')
 def vehicle_run():
-    """config/four_axle_vehicle.yaml from 30 m/s, 7 kN m on every axle from t = 0, the zone
-    100-200 m at mu = 0.05: Eq. 3 limits per axle (N = 109.2 kN, r0 = 0.46 m) 2.5 kN m wet,
-    15.1 kN m dry."""
+    """Four-axle vehicle, 7 kN m on every axle, a 100-200 m zone at mu = 0.05.
+
+    config/four_axle_vehicle.yaml from 30 m/s, 7 kN m on every axle from t = 0, the zone 100-200 m
+    at mu = 0.05: Eq. 3 limits per axle (N = 109.2 kN, r0 = 0.46 m) 2.5 kN m wet, 15.1 kN m dry.
+    """
     sim = Simulation.from_params_file(VEHICLE, overrides={
         'adhesion_zones.start': [ZONE[0]], 'adhesion_zones.end': [ZONE[1]],
         'adhesion_zones.friction_coefficient': [MU_ZONE]})

@@ -1,7 +1,9 @@
-"""Pneumatic brake actuator (physics/brake_actuator.py): fill and vent of the first-order model
-with dead time, hold and dump valves, the force chain to the brake torque, free air used, and
-bad commands. Driven through the kernel the step loop runs (BrakeActuators.step ->
-actuator_step), on a fixed 1 ms step."""
+"""Pneumatic brake actuator (physics/brake_actuator.py).
+
+Fill and vent of the first-order model with dead time, hold and dump valves, the force chain to the
+brake torque, free air used, and bad commands. Driven through the kernel the step loop runs
+(BrakeActuators.step -> actuator_step), on a fixed 1 ms step.
+"""
 import math
 
 import numpy as np
@@ -35,7 +37,7 @@ class _Plant:
         self.times, self.pressures = [], []
 
     def run(self, duration):
-        for _ in range(int(round(duration / DT))):
+        for _ in range(round(duration / DT)):
             self.act.step(DT, self.u, self.index, self.cmd)
             self.t += DT
             self.times.append(self.t)
@@ -136,7 +138,7 @@ def test_lower_demand_vents_with_the_vent_time_constant():
 
 
 def test_disc_torque_is_the_force_chain_of_the_parameters():
-    act, p = _actuators(**{'brake.cylinder_area': 0.0324, 'brake.return_spring_force': 1500.0,
+    act, _p = _actuators(**{'brake.cylinder_area': 0.0324, 'brake.return_spring_force': 1500.0,
                            'brake.lever_ratio': 1.6, 'brake.rigging_efficiency': 0.9,
                            'brake.cylinders_per_wheelset': 2, 'brake.pad_friction': 0.35,
                            'brake.friction_radius': 0.247})

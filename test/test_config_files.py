@@ -19,8 +19,10 @@ def test_config_file_loads_and_resolves(path):
                                          ('two_wheelset_bogie.yaml', 'two_wheelset'),
                                          ('four_axle_vehicle.yaml', 'four_axle_vehicle')])
 def test_model_file_matches_code_defaults(name, model):
-    """The scenario files rely on the model defaults; the model files document them with
-    their sources. Both must say the same numbers."""
+    """The scenario files rely on the model defaults.
+
+    The model files document them with their sources. Both must say the same numbers.
+    """
     given = load_params_file(os.path.join(CONFIG, name))
     defaults = resolve_params({'model': model})
     for key, value in given.items():

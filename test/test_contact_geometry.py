@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from bogie_sim_ros.cli.contact import add_contact_arguments, run_contact
-from bogie_sim_ros.physics import contact_geometry as C
+from bogie_sim_ros.physics import contact_geometry as cg
 from bogie_sim_ros.physics.errors import ConfigError
 
 DATA = os.path.join(os.path.dirname(__file__), 'data')
@@ -29,12 +29,12 @@ def _read(name):
 
 @pytest.fixture(scope='module')
 def s1002():
-    return C.make_geometry('S1002', 'UIC60', 0.025, wheel_radius=0.460)
+    return cg.make_geometry('S1002', 'UIC60', 0.025, wheel_radius=0.460)
 
 
 @pytest.fixture(scope='module')
 def cone():
-    return C.make_geometry('conical', 'UIC60', 0.025, conicity=0.05)
+    return cg.make_geometry('conical', 'UIC60', 0.025, conicity=0.05)
 
 
 @pytest.fixture(scope='module')
@@ -152,14 +152,14 @@ def test_equivalent_conicity(s1002, capsys):
     def ref_dr(y):
         return np.sign(y) * np.interp(np.abs(y), yr, dr)
 
-    lam_ref = C.equivalent_conicity(ref_dr, 0.003)
+    lam_ref = cg.equivalent_conicity(ref_dr, 0.003)
     with capsys.disabled():
         print(f'\nequivalent conicity S1002/UIC60 1:40, 1435/1360, 3 mm: {lam:.4f} '
               f'(reference Delta r gives {lam_ref:.4f})')
     # the reference is sampled every 0.5 mm across the 0.25 mm jump and includes yaw: 15 %
     assert abs(lam - lam_ref) < 0.15 * lam_ref
     # the cone: lambda_e = 0.05 * 1.05 (see test_conical_tread), no flange within 3 mm
-    g = C.make_geometry('conical', conicity=0.05)
+    g = cg.make_geometry('conical', conicity=0.05)
     assert abs(g.equivalent_conicity(0.003) - 0.0525) < 0.001
 
 
@@ -167,10 +167,10 @@ def test_equivalent_conicity(s1002, capsys):
 def table(s1002, tmp_path_factory):
     d = tmp_path_factory.mktemp('cache')
     t0 = time.perf_counter()
-    tab = C.ContactTable.cached(s1002, y_max=0.008, n_y=161, yaw_max=0.010, n_yaw=5,
+    tab = cg.ContactTable.cached(s1002, y_max=0.008, n_y=161, yaw_max=0.010, n_yaw=5,
                                 cache_dir=str(d))
     t_build = time.perf_counter() - t0
-    tab2 = C.ContactTable.cached(s1002, y_max=0.008, n_y=161, yaw_max=0.010, n_yaw=5,
+    tab2 = cg.ContactTable.cached(s1002, y_max=0.008, n_y=161, yaw_max=0.010, n_yaw=5,
                                  cache_dir=str(d))
     assert tab2.build_time == 0.0 and np.array_equal(tab2.data, tab.data)   # from the cache
     tab.t_build = t_build
@@ -178,7 +178,7 @@ def table(s1002, tmp_path_factory):
 
 
 def test_table_against_direct(s1002, table, capsys):
-    v = np.empty(C.N_FIELDS)
+    v = np.empty(cg.N_FIELDS)
     dz = np.empty(5)
     dphi = np.empty(5)
     rng = np.random.default_rng(1)
@@ -190,9 +190,9 @@ def test_table_against_direct(s1002, table, capsys):
         assert table.lookup(y, p, v, dz, dphi) == 0
         s = s1002.solve(y, p)
         for k in range(2):
-            b = k * C.N_SIDE_FIELDS
-            worst_r = max(worst_r, abs(v[b + C.F_TREAD_RADIUS] - s.rolling_radius[k]))
-            worst_a = max(worst_a, abs(v[b + C.F_TREAD_ANGLE] - s.contact_angle[k]))
+            b = k * cg.N_SIDE_FIELDS
+            worst_r = max(worst_r, abs(v[b + cg.F_TREAD_RADIUS] - s.rolling_radius[k]))
+            worst_a = max(worst_a, abs(v[b + cg.F_TREAD_ANGLE] - s.contact_angle[k]))
         # Z derivative against a central difference of the direct solve (h = 0.05 mm); the table
         # slope is exact for the cubic, 2 % covers the O(h^2) difference error
         h = 5e-5
@@ -225,12 +225,12 @@ def _time_kernel(tab):
     def loop(n, y0, dy, ny, p0, dp, npsi, data, v, dz, dphi):
         acc = 0.0
         for i in range(n):
-            C.table_lookup_kernel(-0.004 + 1e-6 * (i % 8000), 0.001, y0, dy, ny, p0, dp, npsi,
+            cg.table_lookup_kernel(-0.004 + 1e-6 * (i % 8000), 0.001, y0, dy, ny, p0, dp, npsi,
                                   data, v, dz, dphi)
             acc += v[0]
         return acc
 
-    v = np.empty(C.N_FIELDS)
+    v = np.empty(cg.N_FIELDS)
     dz = np.empty(5)
     dphi = np.empty(5)
     args = (tab.y0, tab.dy, tab.n_y, tab.yaw0, tab.dyaw, tab.n_yaw, tab.data, v, dz, dphi)
@@ -244,10 +244,10 @@ def _time_kernel(tab):
 def test_bad_profile_file(tmp_path):
     p = tmp_path / 'worn_wheel.csv'
     p.write_text('0,1\n1,nan\n')
-    with pytest.raises(ConfigError, match='worn_wheel.csv'):
-        C.make_geometry(str(p))
+    with pytest.raises(ConfigError, match=r'worn_wheel\.csv'):
+        cg.make_geometry(str(p))
     with pytest.raises(ConfigError, match='wheel_profile'):
-        C.make_geometry('S1003')
+        cg.make_geometry('S1003')
 
 
 def test_cli(tmp_path, capsys):
@@ -265,7 +265,7 @@ def test_cli(tmp_path, capsys):
                              'left_contact_angle', 'right_contact_angle', 'roll_angle']
     assert len(rows) == 17
     bad = parser.parse_args(['--wheel', str(tmp_path / 'missing.prw')])
-    with pytest.raises(ConfigError, match='missing.prw'):
+    with pytest.raises(ConfigError, match=r'missing\.prw'):
         run_contact(bad)
 
 
@@ -277,7 +277,7 @@ def test_table_keeps_the_sign_of_dz_across_the_centre_jump(table, s1002):
     # the jump, and matches the direct solve's central difference (h = 5 um) within 2 % of
     # the equivalent conicity outside the jump's cell and its neighbours.
     lam = 0.185     # S1002/UIC60 1:40 equivalent conicity at 3 mm (test_model_table), 3 sf
-    v = np.empty(C.N_FIELDS)
+    v = np.empty(cg.N_FIELDS)
     dz = np.empty(5)
     dphi = np.empty(5)
     ys = np.arange(1, 120) * 5e-6
@@ -302,4 +302,4 @@ def test_table_refuses_jumps_closer_than_the_grid(s1002):
     # interpolation of the nodes can follow it. Refused, naming both profiles and where.
     with pytest.raises(ConfigError, match=r"'S1002' on rail 'UIC60 1:40': two contact jumps "
                                           r"at y = -?\d\.\d\d \.\.\. -?\d\.\d\d mm"):
-        C.ContactTable.build(s1002, y_max=0.004, n_y=9, yaw_max=0.001, n_yaw=2)
+        cg.ContactTable.build(s1002, y_max=0.004, n_y=9, yaw_max=0.001, n_yaw=2)

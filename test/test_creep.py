@@ -82,7 +82,7 @@ def test_large_creepage_tends_to_mu_n(law):
     # |F| -> mu Q: Polach's arctan leaves 2/(pi k_S eps) ~ 1e-4 at xi = 1; SHE is exactly
     # saturated beyond beta = 3. 1e-3 covers both.
     for xi in (1.0, -1.0):
-        fx, fy, *_ = LAWS[law](xi, 0.0, 0.0)
+        fx, _fy, *_ = LAWS[law](xi, 0.0, 0.0)
         assert abs(fx) == pytest.approx(MU * Q, rel=1e-3)
         assert math.copysign(1.0, fx) == -math.copysign(1.0, xi)   # opposes the creepage
 

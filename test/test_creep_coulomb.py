@@ -1,5 +1,8 @@
-"""creep_force: Coulomb friction against the sliding velocity in full sliding, Kalker's linear
-theory at small creepage, for both laws and every ellipse shape (issue 11 part 2)."""
+"""Coulomb friction and Kalker's linear theory in creep_force.
+
+creep_force: Coulomb friction against the sliding velocity in full sliding, Kalker's linear theory
+at small creepage, for both laws and every ellipse shape (issue 11 part 2).
+"""
 import math
 
 import numpy as np
