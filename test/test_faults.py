@@ -91,14 +91,17 @@ def test_wheelset_beyond_the_contact_table_halts(fresh):
 
 
 def test_largest_accepted_lateral_force_presses_the_flange_without_a_fault(fresh):
-    """5e5 N lateral on the leading wheelset (Y/Q ~ 9, far beyond Nadal's limit for ~55 kN
-    wheel loads) on a slippery rail: the wheelset runs into its left flange and stays there,
-    the elastic flange contact carrying the force. The model has no flange climbing (the tread
-    contact is a bilateral constraint), so this is no derailment: the check is that the impact
-    (about 2 m/s laterally) neither blows up nor throws the wheelset back - the flange's
-    Hertz spring is implicit in the step and the contact jump's kink an impulse - and that the
-    flange normal force balances the applied force (within 25 %: its lateral share is
-    sin(60-70 deg) ~ 0.9, and the tread constraint takes part of it)."""
+    """5e5 N lateral on the leading wheelset on a slippery rail: pressed into the flange.
+
+    5e5 N lateral on the leading wheelset (Y/Q ~ 9, far beyond Nadal's limit for ~55 kN wheel
+    loads) on a slippery rail: the wheelset runs into its left flange and stays there, the elastic
+    flange contact carrying the force. The model has no flange climbing (the tread contact is a
+    bilateral constraint), so this is no derailment: the check is that the impact (about 2 m/s
+    laterally) neither blows up nor throws the wheelset back - the flange's Hertz spring is
+    implicit in the step and the contact jump's kink an impulse - and that the flange normal force
+    balances the applied force (within 25 %: its lateral share is sin(60-70 deg) ~ 0.9, and the
+    tread constraint takes part of it).
+    """
     sim = fresh
     sim.set_friction_coefficient(0.05)
     sim.set_lateral_force(0, 5e5)
@@ -124,14 +127,14 @@ BAD_VALUES = [math.nan, math.inf, -math.inf, 1e12, -1e12]
 
 
 def _commanded(sim):
-    """The commands in force, as the physics kernel sees them after one step."""
+    """Return the commands in force, as the physics kernel sees them after one step."""
     sim.step()
     c = sim.commands
     return (c.brake_torque.copy(), c.traction_torque.copy(), c.lateral_force.copy(),
             c.friction_coefficient.copy())
 
 
-@pytest.mark.parametrize('bad', BAD_VALUES + [-1.0])
+@pytest.mark.parametrize('bad', [*BAD_VALUES, -1.0])
 def test_bad_brake_torque_refused_last_value_kept(fresh, bad):
     sim = fresh
     sim.set_brake_torque(0, 5000.0)
@@ -145,7 +148,7 @@ def test_bad_brake_torque_refused_last_value_kept(fresh, bad):
     assert sim.wheelsets[0].brake_torque_command == 5000.0
 
 
-@pytest.mark.parametrize('bad', BAD_VALUES + [-1.0])
+@pytest.mark.parametrize('bad', [*BAD_VALUES, -1.0])
 def test_bad_brake_shoe_force_refused_last_value_kept(fresh, bad):
     sim = fresh
     sim.set_brake_shoe_force(0, 16_480.0)

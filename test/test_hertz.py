@@ -98,7 +98,7 @@ def test_kernels_match_python_path():
     assert hertz_force_from_stiffness(delta, k) == pytest.approx(8e4, rel=1e-12)
     assert hertz_normal_force(delta, 0.9, 3.0) == pytest.approx(8e4, rel=1e-12)
     assert hertz_force_from_stiffness(-1e-6, k) == 0.0
-    force, slope = hertz_force_and_slope(delta, k)
+    _force, slope = hertz_force_and_slope(delta, k)
     h = 1e-9 * delta            # central difference, truncation ~ (h/delta)^2
     numeric = (hertz_force_from_stiffness(delta + h, k)
                - hertz_force_from_stiffness(delta - h, k)) / (2 * h)

@@ -1,5 +1,8 @@
-"""Step kernels and steppers (integrator.py): the block solve against a dense solve, the brake
-as a friction torque, the adaptive stepper against the fixed step, the small dense solver."""
+"""Step kernels and steppers (integrator.py).
+
+The block solve against a dense solve, the brake as a friction torque, the adaptive stepper against
+the fixed step, the small dense solver.
+"""
 import numpy as np
 
 from bogie_sim_ros.physics import integrator
@@ -9,8 +12,10 @@ from bogie_sim_ros.physics.simulation import Simulation
 
 
 def test_gauss_solve_equals_numpy():
-    """Partial-pivoting elimination against LAPACK on random 6x6 systems with 3 right-hand
-    sides (round-off: 1e-10 relative on condition numbers below ~1e3)."""
+    """Partial-pivoting elimination against LAPACK on random 6x6 systems.
+
+    3 right-hand sides (round-off: 1e-10 relative on condition numbers below ~1e3).
+    """
     rng = np.random.default_rng(3)
     for _ in range(20):
         A = rng.normal(size=(6, 6)) + 3.0 * np.eye(6)
@@ -26,10 +31,12 @@ def test_gauss_solve_reports_a_singular_system():
 
 
 def test_block_solve_equals_dense_augmented_solve():
-    """The step solves Eq. (4) by body blocks and the Schur complement; it must equal the dense
-    solve of the augmented matrix [[M + hD, C^T], [C, 0]] (round-off: 1e-9 relative), checked
-    on a disturbed two-wheelset state without brakes (independent velocities only: the
-    dependent ones are re-projected after the update)."""
+    """The step solves Eq. (4) by body blocks and the Schur complement.
+
+    It must equal the dense solve of the augmented matrix [[M + hD, C^T], [C, 0]] (round-off: 1e-9
+    relative), checked on a disturbed two-wheelset state without brakes (independent velocities
+    only: the dependent ones are re-projected after the update).
+    """
     s = Simulation({'model': 'two_wheelset', 'initial_speed': 15.0})
     s.set_lateral_force(0, 20000.0)
     s.advance(0.3)
@@ -54,8 +61,11 @@ def test_block_solve_equals_dense_augmented_solve():
 
 
 def test_brake_is_friction():
-    """A brake never drives a wheel backwards and holds it at standstill: a huge torque on a
-    wheelset at rest leaves it at rest (exactly: the friction torque is solved, not applied)."""
+    """A brake never drives a wheel backwards and holds it at standstill.
+
+    A huge torque on a wheelset at rest leaves it at rest (exactly: the friction torque is solved,
+    not applied).
+    """
     s = Simulation({'initial_speed': 0.0})
     s.set_brake_torque(0, 1e5)
     s.advance(1.0)
@@ -66,10 +76,13 @@ def test_brake_is_friction():
 
 
 def test_adaptive_integrator_agrees_with_fixed_step():
-    """Fig. 9-like braking: the error-controlled integrator (rtol 1e-7) and the default
-    second-order fixed step (1 kHz) agree after 1 s on speed to 3 mm/s - the fixed step
-    resolves the instant the wheel locks to within one step (1 ms), and 1 ms of sliding at
-    mu g instead of rolling deceleration is 3 mm/s - and on spin to 1e-3 rad/s (locked)."""
+    """Fig. 9-like braking.
+
+    The error-controlled integrator (rtol 1e-7) and the default second-order fixed step (1 kHz)
+    agree after 1 s on speed to 3 mm/s - the fixed step resolves the instant the wheel locks to
+    within one step (1 ms), and 1 ms of sliding at mu g instead of rolling deceleration is 3 mm/s -
+    and on spin to 1e-3 rad/s (locked).
+    """
     base = {'initial_speed': 25.0, 'brake_schedule.times': [0.2],
             'brake_schedule.wheelsets': [0], 'brake_schedule.torques': [25000.0]}
     fixed = Simulation(base)

@@ -13,8 +13,10 @@ from bogie_sim_ros.physics.kalker import kalker_table
 
 
 def shared_rows():
-    """Kalker 1990, App. E, Table E.3, as copied in shared/rail-refdata (read directly here,
-    independently of the package's loader)."""
+    """Kalker 1990, App. E, Table E.3, as copied in shared/rail-refdata.
+
+    Read directly here, independently of the package's loader.
+    """
     path = Path(__file__).resolve().parents[2] / 'shared' / 'rail-refdata' / (
         'kalker_creep_coefficients.csv')
     if not path.exists():       # the package's own copy (same file) when shared/ is absent

@@ -1,5 +1,8 @@
-"""Multibody model (model.py): formulation checks (Eq. 4-6), equilibrium start, partitioning,
-the assembly pieces shared by the step, the projection and energy.py."""
+"""Multibody model (model.py).
+
+Formulation checks (Eq. 4-6), equilibrium start, partitioning, the assembly pieces shared by the
+step, the projection and energy.py.
+"""
 import math
 
 import numpy as np
@@ -37,9 +40,12 @@ def test_angular_velocity_maps_agree():
 
 
 def test_quadratic_velocity_vector_is_lagrangian():
-    """Eq. 6 (Shabana's form, -Gb^T (w x I w + I Gb_dot rates)) equals dT/dq - Mdot qdot of the
-    rotational kinetic energy, checked by central differences (relative 1e-6: differences of
-    step 1e-6 on O(1) values)."""
+    """Eq. 6 equals dT/dq - Mdot qdot of the rotational kinetic energy.
+
+    Eq. 6 (Shabana's form, -Gb^T (w x I w + I Gb_dot rates)) equals dT/dq - Mdot qdot of the
+    rotational kinetic energy, checked by central differences (relative 1e-6: differences of step
+    1e-6 on O(1) values).
+    """
     rng = np.random.default_rng(2)
     inertia = np.array([720.0, 112.0, 650.0])   # not axisymmetric, to exercise every term
     h = 1e-6
@@ -51,7 +57,7 @@ def test_quadratic_velocity_vector_is_lagrangian():
             _, _, _, Gb, _ = _rot_kinetic_energy(a, rates, inertia)
             return Gb.T @ np.diag(inertia) @ Gb
 
-        T0, _, _, Gb, gdr = _rot_kinetic_energy(ang, rates, inertia)
+        _T0, _, _, Gb, gdr = _rot_kinetic_energy(ang, rates, inertia)
         w = Gb @ rates
         qv = -Gb.T @ (np.cross(w, inertia * w) + inertia * gdr)
         dTdq = np.array([(_rot_kinetic_energy(ang + h * e, rates, inertia)[0]
@@ -65,16 +71,19 @@ def test_quadratic_velocity_vector_is_lagrangian():
 
 @pytest.mark.parametrize('profile, seconds', [('paper_profile', 2.0), ('S1002', 0.5)])
 def test_starts_in_static_equilibrium(profile, seconds):
-    """No input: nothing moves laterally or vertically (the suspension preload balances the
-    frame weight), the speed is unchanged to 1e-6 m/s and each wheel carries
-    (m_ws + m_frame) g / 2 (paper Table 2: 11 200 kg on two wheels -> 54 936 N, to 0.5 %:
-    the normal is tilted by the contact angle, and the lateral spin creep forces of a coned
-    tread have a vertical component; 0.17 % for paper_profile's 0.0745 cone).
+    """No input: the bogie stays in its static equilibrium.
+
+    Nothing moves laterally or vertically (the suspension preload balances the frame weight), the
+    speed is unchanged to 1e-6 m/s and each wheel carries (m_ws + m_frame) g / 2 (paper Table 2:
+    11 200 kg on two wheels -> 54 936 N, to 0.5 %: the normal is tilted by the contact angle, and
+    the lateral spin creep forces of a coned tread have a vertical component; 0.17 % for
+    paper_profile's 0.0745 cone).
 
     S1002/UIC60 1:40 at 25 m/s is only 0.5 s: this pair's contact jumps 0.2 mm off centre, so
     its equivalent conicity at tiny amplitude is high and the centred run is unstable at that
     scale - round-off (1e-16 m) grows by ~1e2 per 0.5 s into a sub-mm limit cycle. That is the
-    profile's physics, not a start-up transient, which would show at once."""
+    profile's physics, not a start-up transient, which would show at once.
+    """
     s = Simulation({'initial_speed': 25.0, 'wheel_profile': profile})
     s.advance(seconds)
     ws = s.wheelsets[0]
@@ -86,8 +95,11 @@ def test_starts_in_static_equilibrium(profile, seconds):
 
 
 def test_coordinate_partitioning_picks_the_constrained_coordinates(sim):
-    """Gauss elimination with full pivoting on C_q (section 4.3) chooses the wheelset's z and
-    roll and the frame pitch as dependent coordinates; the pivot ratio is far from 0."""
+    """Full-pivoting Gauss elimination picks z, roll and frame pitch as dependent coordinates.
+
+    Gauss elimination with full pivoting on C_q (section 4.3) chooses the wheelset's z and roll and
+    the frame pitch as dependent coordinates; the pivot ratio is far from 0.
+    """
     work = sim.model.new_work()
     mdl.assemble(sim.model.data, sim.commands, mdl.copy_state(sim.state), work)
     C, M = work.C, work.M
@@ -98,8 +110,10 @@ def test_coordinate_partitioning_picks_the_constrained_coordinates(sim):
 
 
 def test_traction_accelerates():
-    """Traction torque T below adhesion from rest: acceleration T / (r0 m + Iyy / r0) (Eq. 2),
-    within 1 % (creep takes a few ms to build up)."""
+    """Traction torque T below adhesion from rest: acceleration T / (r0 m + Iyy / r0) (Eq. 2).
+
+    Within 1 % (creep takes a few ms to build up).
+    """
     s = Simulation({'initial_speed': 0.0})
     s.set_traction_torque(0, 10000.0)
     s.advance(2.0)
@@ -119,8 +133,11 @@ def test_two_wheelset_static_loads():
 
 
 def _slide(**overrides):
-    """S1002, 25 kN m at mu = 0.05 from 30 m/s (the wheelset locks), a 2 kN x 20 ms lateral
-    pulse 3 s into the slide (an undisturbed slide on the symmetric table stays centred)."""
+    """S1002, 25 kN m at mu = 0.05 from 30 m/s (the wheelset locks).
+
+    A 2 kN x 20 ms lateral pulse 3 s into the slide (an undisturbed slide on the symmetric table
+    stays centred).
+    """
     s = Simulation({'initial_speed': 30.0, 'friction_coefficient': [0.05], **overrides})
     s.set_brake_torque(0, 25000.0)
     s.advance(3.0)
@@ -129,9 +146,12 @@ def _slide(**overrides):
 
 
 def test_long_slide_stays_in_the_table_with_the_yaw_restraint():
-    """Issue 13: with the sprung mass's default yaw restraint to ground (frame.yaw_stiffness,
-    frame.yaw_damping) the disturbed slide goes to standstill (30 / (0.05 g) = 61 s) without
-    leaving the contact table; the yaw decays (measured 2e-10 rad at 60 s)."""
+    """Issue 13: with the default yaw restraint the disturbed slide stays in the table.
+
+    With the sprung mass's default yaw restraint to ground (frame.yaw_stiffness, frame.yaw_damping)
+    the disturbed slide goes to standstill (30 / (0.05 g) = 61 s) without leaving the contact
+    table; the yaw decays (measured 2e-10 rad at 60 s).
+    """
     s = _slide()
     s.advance(61.0)
     ws = s.wheelsets[0]
@@ -141,9 +161,11 @@ def test_long_slide_stays_in_the_table_with_the_yaw_restraint():
 
 
 def test_yaw_divergence_is_named_in_the_halt():
-    """Without the yaw restraint the same slide yaws away (the wheelset's weight on the coned
-    treads is a negative yaw stiffness, the sliding contact no restraint; measured: 80 mrad at
-    27 s); the halt names the physics, not only the table edge."""
+    """Without the yaw restraint the same slide yaws away.
+
+    The wheelset's weight on the coned treads is a negative yaw stiffness, the sliding contact no
+    restraint (measured: 80 mrad at 27 s); the halt names the physics, not only the table edge.
+    """
     s = _slide(**{'frame.yaw_stiffness': 0.0, 'frame.yaw_damping': 0.0})
     with pytest.raises(SimulationError, match='yaw divergence of a sliding wheelset'):
         s.advance(40.0)

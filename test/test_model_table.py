@@ -89,13 +89,13 @@ def _table(meta, data, ys, yaw):
 
 
 def _jumps(branch):
-    """Indices k where the contact jumps between point k and k + 1."""
+    """Return the indices k where the contact jumps between point k and k + 1."""
     d = np.abs(np.diff(branch[:, :3], axis=0))
     return np.where((np.max(d[:, :2], axis=1) > TRAVEL) | (d[:, 2] > 0))[0]
 
 
 def _flange_jumps(branch):
-    """Indices k where the flange fields jump between point k and k + 1.
+    """Return the indices k where the flange fields jump between point k and k + 1.
 
     Those of :func:`_jumps`, and where the flange region's nearest point jumps or changes kind
     (contact_geometry.jump_cells, mask 1).
@@ -121,7 +121,7 @@ def _scan(case, yaw, rng):
     zone = set()
     flange_zone = set()   # the flange fields' jump cells (between yaw nodes only, below)
     columns = _yaw_columns(meta, yaw)
-    for p in columns + [yaw]:
+    for p in [*columns, yaw]:
         column_branch = _direct(geometry, nodes, p)[1]
         zone.update(int(c) for c in _jumps(column_branch))
         flange_zone.update(int(c) for c in _flange_jumps(column_branch))

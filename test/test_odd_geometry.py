@@ -12,8 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from bogie_sim_ros.physics import contact_geometry as C
-from bogie_sim_ros.physics import profiles as P
+from bogie_sim_ros.physics import contact_geometry as cg
+from bogie_sim_ros.physics import profiles
 from bogie_sim_ros.physics.errors import ConfigError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -51,15 +51,15 @@ def test_run_set_gauge_that_misses_the_rails():
 def test_wheelset_that_does_not_fit_or_does_not_rest():
     # gauge narrower than the wheelset: the flanges overlap the rails when centred
     with pytest.raises(ConfigError, match=r'does not fit the track.*penetrate the rails by'):
-        C.make_geometry('S1002', track_gauge=1.3)
+        cg.make_geometry('S1002', track_gauge=1.3)
     # 1.6 m: the treads' field-side edges just reach the gauge corners, no resting position
-    with pytest.raises(C.ContactSolveError, match='does not rest on both rails'):
-        C.make_geometry('S1002', track_gauge=1.6)
+    with pytest.raises(cg.ContactSolveError, match='does not rest on both rails'):
+        cg.make_geometry('S1002', track_gauge=1.6)
 
 
 @pytest.fixture(scope='module')
 def s1002_points():
-    x, z, _ = P.read_profile_points(os.path.join(P.DATA_DIR, 'MBench_S1002_v3.prw'))
+    x, z, _ = profiles.read_profile_points(os.path.join(profiles.DATA_DIR, 'MBench_S1002_v3.prw'))
     return x, z
 
 
@@ -71,34 +71,34 @@ def _write(tmp_path, name, x, z):
 
 def test_profile_file_as_given_still_works(tmp_path, s1002_points):
     # the same points, correctly oriented, in mm: accepted, and the pair's conicity is positive
-    g = C.make_geometry(_write(tmp_path, 'wheel.csv', *s1002_points))
+    g = cg.make_geometry(_write(tmp_path, 'wheel.csv', *s1002_points))
     assert 0.1 < g.equivalent_conicity(0.003) < 0.3
 
 
 def test_mirrored_wheel_profile_is_refused(tmp_path, s1002_points):
     x, z = s1002_points
     path = _write(tmp_path, 'mirrored.csv', -x, z)
-    with pytest.raises(ConfigError, match='mirrored.csv: the wheel profile looks mirrored'):
-        C.make_geometry(path)
+    with pytest.raises(ConfigError, match=r'mirrored\.csv: the wheel profile looks mirrored'):
+        cg.make_geometry(path)
     _one_line_error(_cli('contact', '--wheel', path), 'looks mirrored')
 
 
 def test_upside_down_wheel_profile_is_refused(tmp_path, s1002_points):
     x, z = s1002_points
     with pytest.raises(ConfigError, match='looks upside down'):
-        C.make_geometry(_write(tmp_path, 'upside.csv', x, -z))
+        cg.make_geometry(_write(tmp_path, 'upside.csv', x, -z))
 
 
 def test_wheel_profile_in_metres_is_refused(tmp_path, s1002_points):
     x, z = s1002_points
     path = _write(tmp_path, 'metres.csv', x * 1e-3, z * 1e-3)
     with pytest.raises(ConfigError, match=r'spans only 0\.1\d* mm.*looks like metres'):
-        C.make_geometry(path)
+        cg.make_geometry(path)
     _one_line_error(_cli('contact', '--wheel', path), 'looks like metres')
 
 
 def test_rail_profile_in_metres_is_refused(tmp_path):
-    y, z, _ = P.read_profile_points(os.path.join(P.DATA_DIR, 'MBench_UIC60_v3.prr'))
+    y, z, _ = profiles.read_profile_points(os.path.join(profiles.DATA_DIR, 'MBench_UIC60_v3.prr'))
     path = _write(tmp_path, 'rail_m.csv', y * 1e-3, -z * 1e-3)
-    with pytest.raises(ConfigError, match='rail profile spans only.*looks like metres'):
-        C.make_geometry('S1002', path)
+    with pytest.raises(ConfigError, match=r'rail profile spans only.*looks like metres'):
+        cg.make_geometry('S1002', path)

@@ -1,10 +1,13 @@
-"""The plant kernels (brake_actuator.py, speed_sensor.py) compiled and as plain Python give the
-same numbers: a pneumatic fill / hold / dump sequence and a jittered, decelerating tooth wheel,
-once here (numba) and once in a subprocess with BOGIE_SIM_DISABLE_JIT=1.
+"""The plant kernels compiled and as plain Python give the same numbers.
+
+The plant kernels (brake_actuator.py, speed_sensor.py) compiled and as plain Python give the same
+numbers: a pneumatic fill / hold / dump sequence and a jittered, decelerating tooth wheel, once
+here (numba) and once in a subprocess with BOGIE_SIM_DISABLE_JIT=1.
 
 Tolerance: bit-identical for the sensor (its arithmetic is exact-integer generator steps, a
 floor and a few divisions: the same IEEE operations in both paths) and 1e-12 relative for the
-pressures (exp from libm vs LLVM may differ in the last bit)."""
+pressures (exp from libm vs LLVM may differ in the last bit).
+"""
 import json
 import os
 from pathlib import Path

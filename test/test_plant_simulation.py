@@ -1,6 +1,8 @@
-"""The WSP plant through the Simulation API (issue 15): commands, outputs, refusals, reset, and
-the compiled loop against the adaptive path. The kernels themselves are tested in
-test_brake_actuator.py and test_speed_sensor.py."""
+"""The WSP plant through the Simulation API (issue 15).
+
+Commands, outputs, refusals, reset, and the compiled loop against the adaptive path. The kernels
+themselves are tested in test_brake_actuator.py and test_speed_sensor.py.
+"""
 import math
 
 import numpy as np
@@ -40,7 +42,7 @@ def test_pneumatic_actuator_refuses_torque_commands_but_accepts_a_release():
 
 
 def test_a_torque_schedule_on_a_pneumatic_brake_is_a_config_error():
-    with pytest.raises(ConfigError, match='brake_schedule.torques'):
+    with pytest.raises(ConfigError, match=r'brake_schedule\.torques'):
         Simulation.from_params({**PNEUMATIC, 'brake_schedule.times': [1.0],
                                 'brake_schedule.wheelsets': [0],
                                 'brake_schedule.torques': [1000.0]})
@@ -125,10 +127,10 @@ def test_scheduled_pressure_demands():
     for ws, demand in zip(sim.wheelsets, (3.0e5, 1.0e5), strict=True):
         assert ws.brake_cylinder_pressure == pytest.approx(demand * (1 - math.exp(-5.9)),
                                                            rel=1e-6)
-    with pytest.raises(ConfigError, match='above brake.supply_pressure'):
+    with pytest.raises(ConfigError, match=r'above brake\.supply_pressure'):
         Simulation.from_params({**PNEUMATIC, 'brake_schedule.times': [1.0],
                                 'brake_schedule.wheelsets': [0],
                                 'brake_schedule.pressures': [9e5]})
-    with pytest.raises(ConfigError, match="'torque' schedules brake_schedule.torques"):
+    with pytest.raises(ConfigError, match=r"'torque' schedules brake_schedule\.torques"):
         Simulation.from_params({'brake_schedule.times': [1.0], 'brake_schedule.wheelsets': [0],
                                 'brake_schedule.pressures': [1e5]})

@@ -6,28 +6,28 @@ import os
 import numpy as np
 import pytest
 
-from bogie_sim_ros.physics import profiles as P
+from bogie_sim_ros.physics import profiles
 from bogie_sim_ros.physics.errors import ConfigError
 
 DATA = os.path.join(os.path.dirname(__file__), 'data')
-PKG_DATA = P.DATA_DIR
+PKG_DATA = profiles.DATA_DIR
 
 
 @pytest.fixture(scope='module')
 def s1002():
-    return P.s1002_wheel()
+    return profiles.s1002_wheel()
 
 
-def _sections_F(S_mm):
+def _sections_f(S_mm):
     with open(os.path.join(PKG_DATA, 's1002_wheel_profile_sections.json')) as fh:
-        return P._s1002_F(np.asarray(S_mm, float), json.load(fh)['sections'])
+        return profiles._s1002_F(np.asarray(S_mm, float), json.load(fh)['sections'])
 
 
 def test_s1002_fit_error(s1002):
     # brief: fit error << 0.01 mm on the tread. Tread = S > -30 mm (sections A, B and the start
     # of C); 0.1 um leaves a factor 100.
     S = np.linspace(-30.0, 60.0, 3001)
-    err = np.abs(s1002(S * 1e-3) * 1e3 - _sections_F(S))
+    err = np.abs(s1002(S * 1e-3) * 1e3 - _sections_f(S))
     assert err.max() < 1e-4
     # everywhere incl. the flank, as normal distance: the R13-arc/straight junctions carry
     # curvature steps that any C2 curve must round; 5 um is still half the 0.01 mm budget
@@ -52,14 +52,14 @@ def test_s1002_flange_split(s1002):
 def test_prw_matches_sections(s1002):
     # README: the sections reproduce the benchmark table to 2e-6 mm; after smoothing both, the
     # two splines agree within the 0.01 mm budget over the common range
-    w = P.load_wheel_profile(os.path.join(PKG_DATA, 'MBench_S1002_v3.prw'))
+    w = profiles.load_wheel_profile(os.path.join(PKG_DATA, 'MBench_S1002_v3.prw'))
     S = np.linspace(max(w.s_min, s1002.s_min) + 1e-4, min(w.s_max, s1002.s_max) - 1e-4, 2000)
     assert np.max(np.abs(w(S) - s1002(S))) < 1e-5
 
 
 def test_uic60_placement_and_inclination():
     for inc in (1 / 40, 1 / 20, 0.0):
-        r = P.uic60_rail(inc)
+        r = profiles.uic60_rail(inc)
         t = np.linspace(r.s_min, r.s_max, 20001)
         h = r(t)
         assert abs(h.max()) < 1e-6          # top of rail at h = 0 (1 um: grid resolution)
@@ -69,21 +69,21 @@ def test_uic60_placement_and_inclination():
         assert -0.0145 < r(r.s_min) < -0.011
         assert r.fit_error < 5e-6
     # un-inclined UIC60 is symmetric about its crown (60E1 head): 10 um over +-25 mm
-    r0 = P.uic60_rail(0.0)
+    r0 = profiles.uic60_rail(0.0)
     t = np.linspace(r0.s_min, r0.s_max, 40001)
     tc = t[np.argmax(r0(t))]
     d = np.linspace(0, 0.025, 26)
     assert np.max(np.abs(r0(tc + d) - r0(tc - d))) < 1e-5
     # the 1:40 crown lies 300 mm * (1/40) = 7.5 mm field-side of the upright one (R300 crown)
-    r40 = P.uic60_rail(1 / 40)
+    r40 = profiles.uic60_rail(1 / 40)
     t40 = t[np.argmax(r40(t))]
     assert abs((t40 - tc) - 7.5e-3) < 1.0e-3
 
 
 def test_conical_profile():
-    w = P.conical_wheel(0.05)
+    w = profiles.conical_wheel(0.05)
     S = np.linspace(-0.020, 0.050, 50)
-    f, d, dd = w.evaluate(S)
+    f, d, _dd = w.evaluate(S)
     assert np.allclose(d, -0.05, atol=1e-6)     # F = -lambda S on the tread
     assert np.allclose(f, -0.05 * S, atol=1e-7)
     # flange thickness 32.5 mm at 10 mm above the tape circle: F(-37.5 mm) = 10 mm within 5 um
@@ -92,7 +92,7 @@ def test_conical_profile():
     Sf = np.linspace(w.s_min, -0.030, 4000)
     assert abs(math.degrees(math.atan(np.max(-w.evaluate(Sf)[1]))) - 70.0) < 0.5
     assert w.flange_split is not None
-    c = P.cylindrical_wheel()
+    c = profiles.cylindrical_wheel()
     assert np.allclose(c.evaluate(S)[1], 0.0, atol=1e-6)
 
 
@@ -102,7 +102,7 @@ def test_csv_with_header(tmp_path):
     p = tmp_path / 'wheel.csv'
     rows = '\n'.join(f'{a},{b}' for a, b in zip(S, F, strict=True))
     p.write_text('lateral_mm,vertical_mm\n' + rows)
-    w = P.load_wheel_profile(p)
+    w = profiles.load_wheel_profile(p)
     assert abs(w(0.01) + 0.0005) < 1e-7
 
 
@@ -117,11 +117,11 @@ def test_bad_files(tmp_path, content, problem):
     if content is not None:
         p.write_text(content)
     with pytest.raises(ConfigError) as exc:
-        P.load_wheel_profile(p)
+        profiles.load_wheel_profile(p)
     msg = str(exc.value)
     assert 'bad_profile.csv' in msg and problem in msg and '\n' not in msg
-    with pytest.raises(ConfigError, match='bad_profile.csv'):
-        P.load_rail_profile(p)
+    with pytest.raises(ConfigError, match=r'bad_profile\.csv'):
+        profiles.load_rail_profile(p)
 
 
 def _prw_lines():
@@ -130,15 +130,18 @@ def _prw_lines():
 
 
 def test_truncated_prw_without_point_end_is_refused(tmp_path):
-    """Issue 18 item 11: a .prw cut inside its point block was accepted (its last points are
-    wherever the cut fell); now it names the block's line and the likely cause."""
+    """Issue 18 item 11: a .prw cut inside its point block is refused.
+
+    A .prw cut inside its point block was accepted (its last points are wherever the cut fell); now
+    it names the block's line and the likely cause.
+    """
     lines = _prw_lines()
     end = next(k for k, ln in enumerate(lines) if ln.strip().startswith('point.end'))
     begin = next(k for k, ln in enumerate(lines) if ln.strip().startswith('point.begin'))
     cut = tmp_path / 'cut.prw'
     cut.write_text('\n'.join(lines[:(begin + end) // 2]) + '\n')
     with pytest.raises(ConfigError, match=rf'line {begin + 1} has no point.end \(truncated'):
-        P.read_profile_points(cut)
+        profiles.read_profile_points(cut)
 
 
 def test_prw_parse_error_names_the_file_line(tmp_path):
@@ -150,4 +153,4 @@ def test_prw_parse_error_names_the_file_line(tmp_path):
     bad = tmp_path / 'bad.prw'
     bad.write_text('\n'.join(lines) + '\n')
     with pytest.raises(ConfigError, match=rf'bad.prw: line {bad_line + 1}: not a number'):
-        P.read_profile_points(bad)
+        profiles.read_profile_points(bad)

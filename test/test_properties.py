@@ -27,7 +27,7 @@ _SIMS = {}
 
 
 def _sim(model, speed, mu, profile='S1002'):
-    """A simulation at rest state for (speed, mu): one per model, re-initialised by reset().
+    """Return a simulation at rest state for (speed, mu): one per model, re-initialised by reset().
 
     Building a model costs ~0.5 s (contact table); speed and mu enter only the initial state
     and the command arrays, which reset() rebuilds from ``params`` - the same path as a new
@@ -89,7 +89,7 @@ def test_state_stays_finite(model, speed, mu, torque, force, t_force, duration, 
     for i in range(sim.num_wheelsets):
         sim.set_brake_torque(i, torque[i])
     sim.set_traction_torque(0, traction)
-    pulse_at = int(round(t_force / 0.1))
+    pulse_at = round(t_force / 0.1)
     for k in range(20):                       # 2 s in 0.1 s chunks
         if k == pulse_at:
             sim.apply_lateral_force(0, force, duration)
@@ -113,11 +113,14 @@ def test_state_stays_finite(model, speed, mu, torque, force, t_force, duration, 
 
 
 def test_skid_to_standstill_stays_in_the_table():
-    """Found by test_state_stays_finite: a single wheelset skidding to standstill (4 m/s,
-    mu 0.25, 12 kN m) after a 13 kN, 0.5 s lateral pulse yaws steadily (~0.02 rad/s): the
-    saturated creep forces do not hold the yaw of a sliding wheelset and the sprung mass has
-    no yaw restraint of its own (a skidding vehicle turns). The contact table therefore spans
-    +-80 mrad of yaw; this case must stay inside it and come to rest."""
+    """A skid to standstill after a lateral pulse stays inside the contact table.
+
+    Found by test_state_stays_finite: a single wheelset skidding to standstill (4 m/s, mu 0.25,
+    12 kN m) after a 13 kN, 0.5 s lateral pulse yaws steadily (~0.02 rad/s): the saturated creep
+    forces do not hold the yaw of a sliding wheelset and the sprung mass has no yaw restraint of
+    its own (a skidding vehicle turns). The contact table therefore spans +-80 mrad of yaw; this
+    case must stay inside it and come to rest.
+    """
     sim = _sim('single_wheelset', 4.0, 0.25)
     sim.set_brake_torque(0, 12_044.0)
     sim.apply_lateral_force(0, 13_259.0, 0.5)
