@@ -1,5 +1,7 @@
-"""The node's adhesion interface over DDS: ``wheelset_<i>/adhesion`` (mean of both rails), both
-rails in the diagnostics, zones changed while running (a refused change keeps the old zones).
+"""The node's adhesion interface over DDS.
+
+``wheelset_<i>/adhesion`` (mean of both rails), both rails in the diagnostics, zones changed while
+running (a refused change keeps the old zones).
 
 One node for the module: the default single-wheelset bogie with a zone on the left rail at
 mu = 0.1 over all the track it covers (the right rail keeps friction_coefficient = 0.3).

@@ -1,5 +1,8 @@
-"""The four-axle vehicle through the node: ``bogie_<j>/odom`` and ``car_body/odom`` (DESIGN.md
-"Second stage"), next to the four wheelsets' topics."""
+"""The four-axle vehicle through the node.
+
+``bogie_<j>/odom`` and ``car_body/odom`` (DESIGN.md "Second stage"), next to the four wheelsets'
+topics.
+"""
 from nav_msgs.msg import Odometry
 import pytest
 from ros_harness import CONFIG, RELIABLE_QOS, NodeProcess, RosClient, pick_domain_id

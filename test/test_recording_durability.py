@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip('rosbags', reason='rosbags is not installed')
 pytest.importorskip('mcap', reason='mcap is not installed')
 
-from bogie_sim_ros.record import main, reindex  # noqa: E402
+from bogie_sim_ros.record import main, reindex
 
 FLUSH_INTERVAL = 0.5  # s, the recorder's default
 
@@ -132,8 +132,10 @@ def test_unwritable_output_is_one_line_and_status_2(tmp_path):
 
 
 def test_sigterm_during_discovery_ends_within_a_second_of_it(tmp_path):
-    """--topics of a type nobody publishes waits up to --discovery-timeout; SIGTERM in that
-    wait used to take effect only at its end (and with nan it never ended)."""
+    """--topics of a type nobody publishes waits up to --discovery-timeout.
+
+    SIGTERM in that wait used to take effect only at its end (and with nan it never ended).
+    """
     from ros_harness import pick_domain_id, ros_env
 
     tool = subprocess.Popen([sys.executable, '-m', 'bogie_sim_ros.record', '-o',

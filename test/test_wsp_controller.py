@@ -1,7 +1,9 @@
-"""The example WSP controller node (bogie_wsp_controller, wrapping bogie_sim_ros.wsp.SlipWsp)
-closed loop against the simulator node, on the topics a WSP unit has: tooth-wheel sensor
-samples in, hold and dump valves out (issue 15). The law itself: test_wsp_law.py; the same
-loop offline: test_wsp_closed_loop.py.
+"""The example WSP controller node closed loop against the simulator node (issue 15).
+
+The example WSP controller node (bogie_wsp_controller, wrapping bogie_sim_ros.wsp.SlipWsp) closed
+loop against the simulator node, on the topics a WSP unit has: tooth-wheel sensor samples in, hold
+and dump valves out. The law itself: test_wsp_law.py; the same loop offline:
+test_wsp_closed_loop.py.
 
 Lock step: the test advances the simulator by one publish period (``step`` service) once the
 controller has answered the last sensor samples, so the run is as fast as the machine allows
