@@ -1,5 +1,8 @@
-"""Unit tests of the node's pure parts (bogie_sim_ros.ros): message builders, parameter
-checks, command limits, the watchdog and the pacer -- no DDS, no node process."""
+"""Unit tests of the node's pure parts (bogie_sim_ros.ros).
+
+Message builders, parameter checks, command limits, the watchdog and the pacer -- no DDS, no node
+process.
+"""
 from types import SimpleNamespace
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -174,8 +177,11 @@ def test_pacer_deadlines_are_absolute():
 
 
 def test_realtime_scheduling_is_applied_or_refused_with_one_warning():
-    """Either the thread runs under SCHED_FIFO afterwards, or it stays normal and one warning
-    says how to grant the privilege (which one depends on the machine, not on the code)."""
+    """Either the thread runs under SCHED_FIFO afterwards, or it stays normal and warns once.
+
+    The one warning says how to grant the privilege (which one depends on the machine, not on the
+    code).
+    """
     import os
     import threading
 
@@ -252,9 +258,11 @@ class _FakeGraphNode:
 
 
 def test_graph_watch_warns_once_about_unheard_commands_in_its_namespace():
-    """Namespaced node /wagon1 with one wheelset: a String publisher on its brake_torque, a
-    Float64 one on wheelset_5 are warned once each; another namespace, a state topic and an
-    echo subscriber of another type are not."""
+    """Namespaced node /wagon1 with one wheelset.
+
+    A String publisher on its brake_torque, a Float64 one on wheelset_5 are warned once each;
+    another namespace, a state topic and an echo subscriber of another type are not.
+    """
     from bogie_sim_ros.ros.graph_watch import GraphWatch
 
     f64, string = 'std_msgs/msg/Float64', 'std_msgs/msg/String'

@@ -61,8 +61,10 @@ def test_stamp_from_seconds_rounds_to_the_nearest_nanosecond(t, sec, nanosec):
 
 
 def test_publish_period_stamps_are_exact():
-    """k x 10 ms of accumulated float time stamps as exactly k x 10 000 000 ns (the lock-step
-    tests compare stamps for equality)."""
+    """Stamp k x 10 ms of accumulated float time as exactly k x 10 000 000 ns.
+
+    The lock-step tests compare stamps for equality.
+    """
     t = 0.0
     for k in range(1, 1001):
         t += 0.01
@@ -133,8 +135,10 @@ def test_runtime_float_or_array_is_dynamically_typed_and_says_so():
 
 
 def test_a_default_outside_the_range_moves_the_range_into_the_text():
-    """A model default may lie outside the range (it then means 'unused'): the descriptor
-    must not carry a range rclpy would refuse the declaration with."""
+    """A model default may lie outside the range (it then means 'unused').
+
+    The descriptor must not carry a range rclpy would refuse the declaration with.
+    """
     spec = PARAMETERS['suspension.semi_spacing']   # range [0.3, 1.5] m
     d = descriptor_for(spec, 0.0)
     assert not d.floating_point_range

@@ -24,8 +24,10 @@ def test_time_keeps_increasing_across_reset():
 
 
 def test_friction_coefficient_reaches_every_contact(sim):
-    """One mu per wheelset fills both contacts (left, right) of the kernel's command array,
-    and the contacts report the value they used."""
+    """One mu per wheelset fills both contacts (left, right) of the kernel's command array.
+
+    The contacts report the value they used.
+    """
     sim.reset()
     sim.set_friction_coefficient(0.12)
     assert sim.commands.friction_coefficient.shape == (sim.num_wheelsets, 2)
@@ -36,8 +38,10 @@ def test_friction_coefficient_reaches_every_contact(sim):
 
 
 def test_setter_limits_are_those_of_the_parameter_schema(sim):
-    """The brake torque and lateral force a command may set are the ranges of the parameters
-    that schedule them (brake_schedule.torques, disturbance.lateral_force)."""
+    """The brake torque and lateral force a command may set are the ranges of their parameters.
+
+    The parameters that schedule them: brake_schedule.torques, disturbance.lateral_force.
+    """
     top = PARAMETERS['brake_schedule.torques'].max
     sim.set_brake_torque(0, top)
     with pytest.raises(ValueError):
@@ -51,10 +55,12 @@ def test_setter_limits_are_those_of_the_parameter_schema(sim):
 
 
 def test_contact_outputs_for_the_adhesion_hooks():
-    """Frictional power (W) is creep force times slip velocity, >= 0 (dissipated), and the
-    contact's track x follows the wheelset: braking at 20 kN m, 0.5 s from 25 m/s. The
-    longitudinal part alone, Fx * (V - omega r) over both wheels, is checked against the sum
-    of the reported powers within 5 % (the lateral spin creep forces add a little)."""
+    """Frictional power (W) is creep force times slip velocity, >= 0 (dissipated).
+
+    Also, the contact's track x follows the wheelset: braking at 20 kN m, 0.5 s from 25 m/s. The
+    longitudinal part alone, Fx * (V - omega r) over both wheels, is checked against the sum of the
+    reported powers within 5 % (the lateral spin creep forces add a little).
+    """
     s = Simulation({'initial_speed': 25.0})
     s.set_brake_torque(0, 20000.0)
     s.advance(0.5)

@@ -1,5 +1,7 @@
-"""Soak: 10 minutes of simulated time as fast as possible (real_time_factor 0, i.e.
-``Simulation.advance``) under a seeded random command sequence, both models.
+"""Soak: 10 minutes of simulated time as fast as possible, both models.
+
+As fast as possible: real_time_factor 0, i.e. ``Simulation.advance``, under a seeded random command
+sequence.
 
 Asserted: RSS steady, no clock drift (time is whole steps of dt, and keeps increasing across
 reset), no warnings, finite state throughout. Runs in about 10 s per model.
@@ -74,7 +76,7 @@ def test_soak_ten_minutes(model):
     with warnings.catch_warnings():
         warnings.simplefilter('error')          # any warning fails the soak
         with np.errstate(all='raise'):          # and so does any numpy floating-point warning
-            n_chunks = int(round(SIM_SECONDS / CHUNK))
+            n_chunks = round(SIM_SECONDS / CHUNK)
             for k in range(n_chunks):
                 if _random_commands(rng, sim) == 'reset' or k % 240 == 239:
                     sim.reset()                 # at random, and every 2 min: back to 25 m/s
@@ -101,7 +103,7 @@ def test_soak_ten_minutes(model):
                     n_resets += 1
                     continue
                 # advance(0.5) is exactly 500 steps of dt at 1 kHz: no drift within a run
-                assert sim.steps - steps_before == int(round(CHUNK / dt))
+                assert sim.steps - steps_before == round(CHUNK / dt)
                 steps_total += sim.steps - steps_before
                 # the clock is an integer step count times dt (plus the offset of the resets):
                 # equal up to the float rounding of the sum (1 ulp of 600 s = 1.1e-13 s)
@@ -124,8 +126,8 @@ def test_soak_ten_minutes(model):
     print(f'{model}: {n_resets} resets, {len(faults)} contact-table halts, RSS '
           f'{rss_base / 2**20:.1f} -> {rss_end / 2**20:.1f} MiB', *faults, sep='\n')
     # a halted chunk ends early: the total is 10 min less the unfinished parts of those chunks
-    assert steps_total <= int(round(SIM_SECONDS / dt))
-    assert steps_total >= int(round((SIM_SECONDS - CHUNK * len(faults)) / dt))
+    assert steps_total <= round(SIM_SECONDS / dt)
+    assert steps_total >= round((SIM_SECONDS - CHUNK * len(faults)) / dt)
     assert sim.time == pytest.approx(steps_total * dt, abs=1e-9)
     assert len(faults) <= 0.1 * n_chunks, faults      # the exception, not the rule
     assert n_resets >= 4

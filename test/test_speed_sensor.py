@@ -1,5 +1,8 @@
-"""Tooth-wheel speed sensor (physics/speed_sensor.py), driven through the kernel the step loop
-runs (SpeedSensors.step -> sensor_step) with a prescribed spin angle on 1 ms steps."""
+"""Tooth-wheel speed sensor (physics/speed_sensor.py).
+
+Driven through the kernel the step loop runs (SpeedSensors.step -> sensor_step) with a prescribed
+spin angle on 1 ms steps.
+"""
 import math
 
 import numpy as np
@@ -17,13 +20,16 @@ def _sensor(**settings):
 
 
 def _run(sensor, omega_of_t, duration, theta0=0.0, t0=0.0):
-    """Integrate theta' = omega(t) (midpoint, exact for piecewise-constant omega) and step the
-    sensor; returns per sample: (time, true theta at the sample, omega, pulse count)."""
+    """Integrate theta' = omega(t) and step the sensor.
+
+    Midpoint integration, exact for piecewise-constant omega; returns per sample: (time, true theta
+    at the sample, omega, pulse count).
+    """
     theta = theta0
     t = t0
     out = []
     seen = sensor.samples[0]
-    for _ in range(int(round(duration / DT))):
+    for _ in range(round(duration / DT)):
         theta_new = theta + omega_of_t(t + 0.5 * DT) * DT
         sensor.step(t, DT, [theta], [theta_new])
         t += DT
@@ -112,7 +118,7 @@ def test_delay_shifts_the_measurement():
     step = lambda t: 20.0 if t < 0.5 else 50.0   # noqa: E731
     a = _run(s0, step, 1.0)
     b = _run(s1, step, 1.0)
-    shift = int(round(delay * 100.0))            # in samples of 10 ms
+    shift = round(delay * 100.0)            # in samples of 10 ms
     assert [x[2] for x in b[shift:]] == [x[2] for x in a[:-shift]]
     assert [x[3] for x in b[shift:]] == [x[3] for x in a[:-shift]]
 

@@ -1,5 +1,6 @@
-"""A suspension too stiff for the fixed step is refused at start, naming the element and a
-physics rate that works (issue 18 item 5).
+"""A suspension too stiff for the fixed step is refused at start (issue 18 item 5).
+
+The refusal names the element and a physics rate that works.
 
 Before: ``suspension.lateral_damping = 1e7`` halted at 8 ms and
 ``suspension.longitudinal_stiffness = 1e10`` at 37 ms with a message about the contact table.
@@ -19,9 +20,12 @@ FIG09 = 'config/paper_fig09.yaml'
 
 @pytest.mark.parametrize('order', [1, 2])
 def test_scheme_on_the_scalar_oscillator_is_stable_up_to_h_omega_2(order):
-    """Closed form: symplectic (semi-implicit) Euler on x'' = -w^2 x has the amplification
-    eigenvalues on the unit circle iff h w <= 2; the Richardson combination keeps that bound
-    (checked here, it is what the check relies on)."""
+    """Closed form: symplectic Euler on x'' = -w^2 x keeps |eigenvalues| = 1 iff h w <= 2.
+
+    Symplectic (semi-implicit) Euler on x'' = -w^2 x has the amplification eigenvalues on the unit
+    circle iff h w <= 2; the Richardson combination keeps that bound (checked here, it is what the
+    check relies on).
+    """
     w2 = np.array([[1.0]])
     zero = np.zeros((1, 1))
 

@@ -1,5 +1,6 @@
-"""Pulling away at a traction torque far beyond adhesion stays within the friction limit
-(issue 18 item 10).
+"""Pulling away at a traction torque far beyond adhesion stays within the friction limit.
+
+Issue 18 item 10.
 
 The single-wheelset model of the paper (section 5.1) from standstill with 2e5 N m traction:
 the wheel spins up at once and both treads slide, so the creep force is at its saturation

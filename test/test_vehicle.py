@@ -1,5 +1,7 @@
-"""The four-axle vehicle (model four_axle_vehicle, config/four_axle_vehicle.yaml) against closed
-forms and sums that do not depend on the model's internals (issue 13).
+"""The four-axle vehicle against closed forms and sums (issue 13).
+
+The four-axle vehicle (model four_axle_vehicle, config/four_axle_vehicle.yaml) against closed forms
+and sums that do not depend on the model's internals.
 
 Masses from the file: car body 32 000 kg, bogie frames 2 x 2615 kg, wheelsets 4 x 1813 kg
 (Iyy 112 kg m^2); heights above the rail: car body 1.8 m, bogie frames 0.6 m, wheelsets r0.
@@ -55,9 +57,11 @@ def test_topology_and_bodies(vehicle):
 
 
 def test_static_axle_loads(vehicle):
-    """Each axle carries (M_body + 2 M_bogie + 4 M_wheelset) g / 4 on straight level track,
-    within 0.5 % (the issue's tolerance: the normals tilt by the contact angle, ~0.03 rad,
-    and the spin creep forces of the coned treads have a vertical component)."""
+    """Each axle carries (M_body + 2 M_bogie + 4 M_wheelset) g / 4 on straight level track.
+
+    Within 0.5 % (the issue's tolerance: the normals tilt by the contact angle, ~0.03 rad, and the
+    spin creep forces of the coned treads have a vertical component).
+    """
     vehicle.reset()
     vehicle.advance(0.5)
     for load in _axle_loads(vehicle):
@@ -65,7 +69,7 @@ def test_static_axle_loads(vehicle):
 
 
 def test_braking_below_adhesion():
-    """Equal torque T = 5 kN m on every axle (a quarter of the adhesion limit at mu = 0.3):
+    """Equal torque T = 5 kN m on every axle (a quarter of the adhesion limit at mu = 0.3).
 
     * the sum of the normal loads equals the weight at every step within 0.5 % (pitch and
       bounce accelerations of the bodies are small);
@@ -101,10 +105,12 @@ def test_braking_below_adhesion():
 
 
 def test_least_loaded_axle_slides_first():
-    """Equal torques 2 % above an unloaded axle's adhesion limit (mu W r0 / 4): the load
-    transfer under braking leaves the rear axle of the trailing bogie (wheelset 3) the least
-    loaded, and it slides first (the brake reaction torques pitch each bogie frame nose down,
-    the car body's inertia force at 1.8 m moves load to the leading bogie)."""
+    """Equal torques 2 % above an unloaded axle's adhesion limit (mu W r0 / 4).
+
+    The load transfer under braking leaves the rear axle of the trailing bogie (wheelset 3) the
+    least loaded, and it slides first (the brake reaction torques pitch each bogie frame nose down,
+    the car body's inertia force at 1.8 m moves load to the leading bogie).
+    """
     mu = 0.3
     sim = Simulation.from_params_file(CONFIG, overrides={'friction_coefficient': [mu]})
     sim.advance(0.2)
@@ -121,9 +127,11 @@ def test_least_loaded_axle_slides_first():
 
 
 def test_long_slide_to_standstill():
-    """All four axles locked at mu = 0.05 from 30 m/s, disturbed laterally once sliding: no
-    halt on the way, the deceleration is mu g within 3 % (Coulomb friction of the sliding
-    wheels; measured 0.01 %), and the vehicle stays still after the stop."""
+    """All four axles locked at mu = 0.05 from 30 m/s, disturbed laterally once sliding.
+
+    No halt on the way, the deceleration is mu g within 3 % (Coulomb friction of the sliding
+    wheels; measured 0.01 %), and the vehicle stays still after the stop.
+    """
     mu = 0.05
     sim = Simulation.from_params_file(CONFIG, overrides={'friction_coefficient': [mu]})
     sim.advance(0.2)
@@ -147,9 +155,11 @@ def test_long_slide_to_standstill():
 
 
 def test_stable_at_30_m_s(vehicle):
-    """A 30 kN lateral pulse of 50 ms on wheelset 0 at 30 m/s on S1002/UIC60: the lateral
-    motion decays to S1002's sub-mm small-amplitude limit cycle (see test_model's static
-    equilibrium test) instead of growing: below 0.5 mm on every wheelset after 5 s."""
+    """A 30 kN lateral pulse of 50 ms on wheelset 0 at 30 m/s on S1002/UIC60.
+
+    The lateral motion decays to S1002's sub-mm small-amplitude limit cycle (see test_model's
+    static equilibrium test) instead of growing: below 0.5 mm on every wheelset after 5 s.
+    """
     vehicle.reset()
     vehicle.apply_lateral_force(0, 30000.0, 0.05)
     vehicle.advance(5.0)
@@ -161,8 +171,11 @@ def test_stable_at_30_m_s(vehicle):
 
 
 def test_run_csv_and_plot_have_four_wheelsets(tmp_path):
-    """`bogie_sim run` of the vehicle file: the DESIGN.md columns for wheelsets 0-3 and a plot
-    (braking from t = 0.1 s, so the braking layout with four curves per panel)."""
+    """`bogie_sim run` of the vehicle file.
+
+    The DESIGN.md columns for wheelsets 0-3 and a plot (braking from t = 0.1 s, so the braking
+    layout with four curves per panel).
+    """
     out_csv, out_png = tmp_path / 'run.csv', tmp_path / 'run.png'
     r = subprocess.run([sys.executable, '-m', 'bogie_sim_ros.cli', 'run', CONFIG,
                         '--duration', '0.3', '--set', 'brake_schedule.times=[0.1]',
