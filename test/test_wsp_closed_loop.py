@@ -1,6 +1,8 @@
-"""Closed loop, offline: the example WSP (SlipWsp) on the pneumatic plant (cylinders, hold and
-dump valves, tooth-wheel sensors) through the Simulation API, stepped at its period as the
-offline runner and the ROS example controller step it.
+"""Closed loop, offline: the example WSP (SlipWsp) on the pneumatic plant.
+
+The example WSP (SlipWsp) on the pneumatic plant (cylinders, hold and dump valves, tooth-wheel
+sensors) through the Simulation API, stepped at its period as the offline runner and the ROS
+example controller step it.
 
 The stop: the four-axle vehicle (config/four_axle_vehicle.yaml) with its passenger disc brake
 switched to the pneumatic actuator, at the full 3.8 bar demand from 15 m/s, on a low-adhesion
@@ -118,8 +120,11 @@ def test_without_wsp_the_axles_lock_and_the_stop_is_longer(stops):
 
 
 def test_on_dry_rail_the_wsp_never_releases():
-    """mu0 = 0.3, the paper's dry rail: 5.4 kN m per axle is well below mu N r0 = 14 kN m; the
-    law must not take the brake's own deceleration (about 1 m/s^2) for a slide."""
+    """The paper's dry rail: the law must not take the brake's deceleration for a slide.
+
+    mu0 = 0.3, the paper's dry rail: 5.4 kN m per axle is well below mu N r0 = 14 kN m; the law
+    must not take the brake's own deceleration (about 1 m/s^2) for a slide.
+    """
     root = Path(__file__).resolve().parents[1]
     run = _stop(SlipWsp(), root, rail={'friction_coefficient': [0.3]})
     assert run['stopped'] and run['released'] == 0

@@ -1,5 +1,7 @@
-"""The WSP control law (bogie_sim_ros/wsp/controller.py) on prescribed sensor readings: the
-thresholds and timers it documents, one behaviour per test."""
+"""The WSP control law (bogie_sim_ros/wsp/controller.py) on prescribed sensor readings.
+
+The thresholds and timers it documents, one behaviour per test.
+"""
 import math
 
 import numpy as np
@@ -98,7 +100,7 @@ def test_recovery_then_pulsed_reapply_then_apply():
     # back to within the re-apply threshold (0.02 * 20 + 0.1 = 0.5 m/s): pulsed re-apply
     holds = []
     t += T
-    for _ in range(int(round(law.reapply_time / T)) + 5):
+    for _ in range(round(law.reapply_time / T) + 5):
         out = _ramp_to(law, t, v, v - 0.2)
         holds.append((law.states[1], bool(out[1, 0]), bool(out[1, 1])))
         t += T
@@ -170,7 +172,7 @@ def test_safety_timer_ends_a_release_that_lasts_too_long():
         t += T
     assert released == pytest.approx(0.5, abs=1.5 * T)
     # re-applied for at least the minimum re-apply time even though it is still locked
-    for _ in range(int(round(law.min_reapply_time / T)) - 1):
+    for _ in range(round(law.min_reapply_time / T) - 1):
         t += T
         assert not _ramp_to(law, t, v, 0.0)[1].any()
 

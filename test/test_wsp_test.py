@@ -37,12 +37,15 @@ def _run_cli(args, capsys):
 
 # ----------------------------------------------------------------- reference stop
 def test_dry_rail_no_extension_and_reference_matches_closed_form(tmp_path, capsys):
-    """Demand below the dry adhesion: the stop is the reference stop (extension 0 within 1 %),
-    and the simulated reference agrees with the CEN/TR 17315-style closed form within 2 %
-    (the closed form neglects only the micro-slip creep and the suspension's longitudinal
-    oscillation at the demand step, both well below 1 % here)."""
+    """Demand below the dry adhesion.
+
+    The stop is the reference stop (extension 0 within 1 %), and the simulated reference agrees
+    with the CEN/TR 17315-style closed form within 2 % (the closed form neglects only the
+    micro-slip creep and the suspension's longitudinal oscillation at the demand step, both well
+    below 1 % here).
+    """
     out_json = tmp_path / 'run.json'
-    status, out, err = _run_cli([TORQUE, '--controller', 'none', '--json', str(out_json),
+    status, _out, err = _run_cli([TORQUE, '--controller', 'none', '--json', str(out_json),
                                  '--report', str(tmp_path / 'rep')], capsys)
     assert status == 0, err
     doc = json.loads(out_json.read_text())
@@ -62,9 +65,12 @@ def test_dry_rail_no_extension_and_reference_matches_closed_form(tmp_path, capsy
 
 
 def test_closed_form_by_hand():
-    """The closed form against the numbers by hand: m = 2 * 1200 + 20 000 kg (paper section
-    5.2), m_eq = m + 2 * 112 / 0.425^2 (paper Table 2 I_yy, r0), F = 2 * 6000 / 0.425 N;
-    a linear build-up of 1 s counts half (EN 14531-1 equivalent response time)."""
+    """The closed form against the numbers by hand.
+
+    m = 2 * 1200 + 20 000 kg (paper section 5.2), m_eq = m + 2 * 112 / 0.425^2 (paper Table 2 I_yy,
+    r0), F = 2 * 6000 / 0.425 N; a linear build-up of 1 s counts half (EN 14531-1 equivalent
+    response time).
+    """
     sc = load_scenario(TORQUE, {'wsp_test.brake.ramp_time': 1.0})
     from bogie_sim_ros.physics.params import resolve_params
 
@@ -77,9 +83,12 @@ def test_closed_form_by_hand():
 
 
 def test_ramped_demand_reference_matches_closed_form():
-    """With a 1 s linear build-up the simulated reference still agrees with the closed form
-    (t_e = t_b / 2) within 2 % (the tolerance of the issue; the residual is the distance the
-    ramp's deceleration takes off during the build-up, a t_b^2 / 24 ~ 0.05 m here)."""
+    """With a 1 s linear build-up the simulated reference still agrees with the closed form.
+
+    The closed form takes t_e = t_b / 2; agreement within 2 % (the tolerance of the issue; the
+    residual is the distance the ramp's deceleration takes off during the build-up,
+    a t_b^2 / 24 ~ 0.05 m here).
+    """
     sc = load_scenario(TORQUE, {'wsp_test.brake.ramp_time': 1.0})
     result = run_wsp_test(sc, controller='none', jobs=1)
     ref = result['reference']['stopping_distance']
@@ -89,10 +98,13 @@ def test_ramped_demand_reference_matches_closed_form():
 
 # ----------------------------------------------------------------- low adhesion, no WSP
 def test_controller_none_locks_and_report_flags_it(tmp_path, capsys):
-    """mu = 0.05 everywhere, no WSP: 6 kN m exceeds the 0.05 adhesion limit (Eq. 3), the axles
-    lock; the lock lasts most of the stop, far past the 1 s WRM limit; the locked stop
-    decelerates at mu g (sliding friction, closed form) within 5 % (the wheelset inertia no
-    longer counts once locked; the residual is the initial build-up of the slide)."""
+    """No WSP at mu = 0.05 everywhere: the axles lock and the report flags it.
+
+    mu = 0.05 everywhere, no WSP: 6 kN m exceeds the 0.05 adhesion limit (Eq. 3), the axles lock;
+    the lock lasts most of the stop, far past the 1 s WRM limit; the locked stop decelerates at
+    mu g (sliding friction, closed form) within 5 % (the wheelset inertia no longer counts once
+    locked; the residual is the initial build-up of the slide).
+    """
     out_json = tmp_path / 'run.json'
     status, out, err = _run_cli([TORQUE, '--controller', 'none', '--set',
                                  'friction_coefficient=0.05', '--json', str(out_json),
@@ -113,10 +125,13 @@ def test_controller_none_locks_and_report_flags_it(tmp_path, capsys):
 
 # ----------------------------------------------------------------- the pneumatic plant
 def test_dry_rail_with_the_example_wsp(tmp_path, capsys):
-    """Dry rail, 3.8 bar (demanded adhesion 0.11 < 0.3): the WSP must not act, extension 0
-    within 1 %; the simulated reference agrees with the closed form within 2 % (the closed
-    form's equivalent-time step is known to overestimate by a tau^2 / 2 = 0.8 m here, 1 %: the
-    deceleration during the cylinder's build-up, see reference.py)."""
+    """Dry rail, 3.8 bar (demanded adhesion 0.11 < 0.3).
+
+    The WSP must not act, extension 0 within 1 %; the simulated reference agrees with the closed
+    form within 2 % (the closed form's equivalent-time step is known to overestimate by
+    a tau^2 / 2 = 0.8 m here, 1 %: the deceleration during the cylinder's build-up, see
+    reference.py).
+    """
     out_json = tmp_path / 'run.json'
     status, _, err = _run_cli([PNEUMATIC, '--json', str(out_json)], capsys)
     assert status == 0, err
@@ -133,7 +148,7 @@ def test_dry_rail_with_the_example_wsp(tmp_path, capsys):
 
 @pytest.fixture(scope='module')
 def wet_stops(tmp_path_factory):
-    """mu = 0.05 (wet falling friction) with the example WSP and with none."""
+    """Run the stop at mu = 0.05 (wet falling friction) with the example WSP and with none."""
     out = {}
     for controller in ('builtin', 'none'):
         d = tmp_path_factory.mktemp(controller)
@@ -145,8 +160,10 @@ def wet_stops(tmp_path_factory):
 
 
 def test_low_adhesion_example_wsp_completes_without_wrm_flag(wet_stops):
-    """The stop completes, with an extension (the rail gives 0.05 of the 0.11 demanded), and
-    no axle stays locked past the 1 s WRM limit; each re-application costs air."""
+    """The stop completes, with an extension (the rail gives 0.05 of the 0.11 demanded).
+
+    No axle stays locked past the 1 s WRM limit; each re-application costs air.
+    """
     status, run, report = wet_stops['builtin']
     assert status == 0 and not run['failed']
     assert run['extension_percent'] > 0.0
@@ -156,8 +173,10 @@ def test_low_adhesion_example_wsp_completes_without_wrm_flag(wet_stops):
 
 
 def test_low_adhesion_without_wsp_locks_and_is_flagged(wet_stops):
-    """No WSP: the axles lock for most of the stop (WRM flag), and with falling friction the
-    locked stop is longer than the example WSP's; one cylinder fill only."""
+    """No WSP: the axles lock for most of the stop (WRM flag).
+
+    With falling friction the locked stop is longer than the example WSP's; one cylinder fill only.
+    """
     status, run, report = wet_stops['none']
     assert status == 0
     wsp = wet_stops['builtin'][1]
@@ -176,7 +195,7 @@ def test_low_adhesion_without_wsp_locks_and_is_flagged(wet_stops):
 def test_misbehaving_controller_fails_its_runs_and_the_campaign_goes_on(
         tmp_path, capsys, controller, message):
     out_json = tmp_path / 'c.json'
-    status, out, err = _run_cli([PNEUMATIC, '--controller', controller, '--runs', '2',
+    status, _out, _err = _run_cli([PNEUMATIC, '--controller', controller, '--runs', '2',
                                  '--jobs', '1', '--set', 'wsp_test.initial_speed=5.0',
                                  '--json', str(out_json), '--report', str(tmp_path / 'rep')],
                                 capsys)
@@ -240,8 +259,11 @@ def test_campaign_same_json_on_one_and_two_jobs(campaign_one_job, tmp_path, caps
 
 
 def test_campaign_same_json_on_a_dask_cluster(campaign_one_job, tmp_path, capsys):
-    """The same campaign on a Dask LocalCluster (two worker processes, as a real cluster: the
-    tasks and results are pickled): the same JSON again."""
+    """The same campaign on a Dask LocalCluster gives the same JSON again.
+
+    Two worker processes, as a real cluster (the tasks and results are pickled): the same JSON
+    again.
+    """
     distributed = pytest.importorskip('distributed')
     with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
                                   dashboard_address=None) as cluster:
@@ -253,8 +275,10 @@ def test_campaign_same_json_on_a_dask_cluster(campaign_one_job, tmp_path, capsys
 
 
 def test_interrupted_campaign_reports_runs_done_as_incomplete(tmp_path):
-    """Ctrl-C (KeyboardInterrupt while waiting for runs) stops the campaign; the runs done are
-    kept and the summary says incomplete."""
+    """Ctrl-C (KeyboardInterrupt while waiting for runs) stops the campaign.
+
+    The runs done are kept and the summary says incomplete.
+    """
     from bogie_sim_ros.wsp_test.report import write_report
 
     sc = load_scenario(TORQUE, {'wsp_test.initial_speed': 5.0})
@@ -357,8 +381,10 @@ def test_controller_return_values_checked():
 
 # ----------------------------------------------------------------- files and figures
 def test_scenario_file_is_a_parameter_file():
-    """The simulator's reader skips the wsp_test section; the node's rcl parser accepts the
-    whole file (it parses every section)."""
+    """The simulator's reader skips the wsp_test section.
+
+    The node's rcl parser accepts the whole file (it parses every section).
+    """
     assert 'stop.speed' not in load_params_file(TORQUE)
     rclpy = pytest.importorskip('rclpy')
     from rclpy.context import Context
@@ -386,13 +412,16 @@ WSP_CONFIGS = ['wsp_low_adhesion.yaml', 'wsp_sudden_change.yaml', 'wsp_campaign.
 
 @pytest.mark.parametrize('name', WSP_CONFIGS)
 def test_scenario_files_state_the_vehicle_and_brake_of_their_sources(name):
-    """The scenarios repeat the vehicle and the brake set of config/four_axle_vehicle.yaml and
+    """The scenarios repeat the vehicle and the brake set; they must say the same.
+
+    The scenarios repeat the vehicle and the brake set of config/four_axle_vehicle.yaml and
     config/brake_pneumatic_passenger.yaml (one file per scenario); they must say the same.
 
     The reference is the vehicle file with the brake overlay loaded over it (two
     --params-file, the later wins): the vehicle file states the same brake values with
     brake.actuator left at 'torque' (its model tests command torques), the overlay switches it
-    to 'pneumatic', which a WSP scenario needs (the valves act on the cylinders)."""
+    to 'pneumatic', which a WSP scenario needs (the valves act on the cylinders).
+    """
     given = load_params_file(os.path.join(CONFIG, name))
     sc = load_scenario(os.path.join(CONFIG, name))
     assert sc.num_axles == 4 and sc.block['stop.speed'] > 0.0
@@ -414,9 +443,12 @@ def test_scenario_files_state_the_vehicle_and_brake_of_their_sources(name):
 
 
 def test_low_adhesion_scenario_file_with_the_example_wsp(tmp_path, capsys):
-    """config/wsp_low_adhesion.yaml (four-axle coach, 3.8 bar, mu 0.05 zone) from 12 m/s (the
-    file's 25 m/s stop is the benchmark's): the stop completes, extension > 0, no WRM flag;
-    the reference agrees with the closed form within 2 %."""
+    """config/wsp_low_adhesion.yaml from 12 m/s: the stop completes with an extension.
+
+    config/wsp_low_adhesion.yaml (four-axle coach, 3.8 bar, mu 0.05 zone) from 12 m/s (the file's
+    25 m/s stop is the benchmark's): the stop completes, extension > 0, no WRM flag; the reference
+    agrees with the closed form within 2 %.
+    """
     out_json = tmp_path / 'run.json'
     status, _, err = _run_cli([os.path.join(CONFIG, 'wsp_low_adhesion.yaml'), '--set',
                                'wsp_test.initial_speed=12.0', '--json', str(out_json)], capsys)
@@ -429,9 +461,12 @@ def test_low_adhesion_scenario_file_with_the_example_wsp(tmp_path, capsys):
 
 
 def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
-    """SIGINT to a running campaign (2 processes): exit 130, report and JSON of the runs done,
-    marked incomplete. The signal is sent once the command says the runs have started (a line
-    on stderr), not after a sleep, and only once: the first Ctrl-C must be acted on."""
+    """SIGINT to a running campaign (2 processes).
+
+    Exit 130, report and JSON of the runs done, marked incomplete. The signal is sent once the
+    command says the runs have started (a line on stderr), not after a sleep, and only once: the
+    first Ctrl-C must be acted on.
+    """
     import signal
     import subprocess
     import sys
@@ -449,7 +484,7 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
         # one Ctrl-C, as a user presses it; the runs in progress (about 2 s each) finish
         # unseen, so 120 s is a hang, not a slow machine
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
+        _out, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
