@@ -54,8 +54,10 @@ def test_every_executable_answers_help_and_exits_0(module, usage):
 
 
 def test_prepare_fills_the_caches_and_exits_0():
-    """--prepare (run by make install) creates the simulation of the given parameters (table
-    and kernels into the cache) and exits 0 without starting the physics."""
+    """--prepare (run by make install) creates the simulation of the given parameters.
+
+    The table and kernels go into the cache; it exits 0 without starting the physics.
+    """
     result = _run(['--prepare', '--ros-args', '--params-file', str(CONFIG / 'paper_fig09.yaml')],
                   timeout=600.0)
     assert result.returncode == 0, result.stderr
@@ -158,8 +160,10 @@ def test_every_config_file_loads_into_the_node(path):
 
 
 def _dump_like_ros2_param_dump(node, path) -> None:
-    """Write ``node``'s parameters as ``ros2 param dump`` does (Jazzy ros2param): nested keys
-    under ``<node name>: ros__parameters:``, an empty array as ``[]``."""
+    """Write ``node``'s parameters as ``ros2 param dump`` does (Jazzy ros2param).
+
+    Nested keys under ``<node name>: ros__parameters:``, an empty array as ``[]``.
+    """
     import yaml
 
     tree = {}
@@ -178,8 +182,11 @@ def _dump_like_ros2_param_dump(node, path) -> None:
 
 
 def test_param_dump_file_round_trips_through_params_file(tmp_path):
-    """A ``ros2 param dump`` file (empty lists as ``times: []``, which rcl's parser reads as
-    no value) given back with --params-file starts the node with the same values."""
+    """A ``ros2 param dump`` file given back with --params-file gives the same values.
+
+    Empty lists are written as ``times: []``, which rcl's parser reads as no value; the file given
+    back with --params-file starts the node with the same values.
+    """
     import rclpy
 
     from bogie_sim_ros.ros.node import BogieSimNode
@@ -252,7 +259,7 @@ def test_watchdog_releases_or_holds_and_picks_up_again(action):
                 return joints[-1][1].effort[0]
 
             def simulator_status():
-                return [s for s in diag[-1][1].status if s.name.endswith('simulator')][0]
+                return next(s for s in diag[-1][1].status if s.name.endswith('simulator'))
 
             def brake_is_on():
                 return step() > 0.0
@@ -305,9 +312,12 @@ def test_two_wheelset_model_publishes_both_wheelsets():
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_during_start_up_exits_0_without_traceback(sig):
-    """The signal lands while the node builds its simulation: its ROS node already exists in
-    the graph (rclpy has installed its signal handlers), the publishers not yet (a start once
-    ended with status 1: publisher creation on the context the signal had shut down)."""
+    """The signal lands while the node builds its simulation.
+
+    Its ROS node already exists in the graph (rclpy has installed its signal handlers), the
+    publishers not yet (a start once ended with status 1: publisher creation on the context the
+    signal had shut down).
+    """
     domain = pick_domain_id()
     client = RosClient(domain)
     with NodeProcess(domain) as node:
@@ -323,9 +333,11 @@ def test_signal_during_start_up_exits_0_without_traceback(sig):
 
 
 def test_controller_restart_is_picked_up_again():
-    """A controller process (brake 4000 N m at 100 Hz) is killed: the watchdog releases the
-    brake; a new controller process (6000 N m) is picked up again. Lock step: the watchdog
-    runs in simulation time, advanced only by the step service."""
+    """A controller process (brake 4000 N m at 100 Hz) is killed.
+
+    The watchdog releases the brake; a new controller process (6000 N m) is picked up again. Lock
+    step: the watchdog runs in simulation time, advanced only by the step service.
+    """
     domain = pick_domain_id()
 
     def controller(value):

@@ -1,6 +1,9 @@
-"""The WSP plant on the node's topics (issue 15): pressure demand and valves in, cylinder
-pressure and tooth-wheel sensor samples out, refusals, diagnostics; lock step (the step
-service), so nothing depends on the machine's speed."""
+"""The WSP plant on the node's topics (issue 15).
+
+Pressure demand and valves in, cylinder pressure and tooth-wheel sensor samples out, refusals,
+diagnostics; lock step (the step service), so nothing depends on the machine's speed.
+"""
+import itertools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -98,7 +101,7 @@ def test_sensor_samples_are_published_once_each(sims):
     assert len(counts) == n0 + 10
     values = [m.data for _, m in counts[n0:]]
     # about 20 m/s on 0.425 m, 80 teeth: ~600 edges per second, 6 per 10 ms sample
-    steps = [b - a for a, b in zip(values[:-1], values[1:], strict=True)]
+    steps = [b - a for a, b in itertools.pairwise(values)]
     assert all(5 <= s <= 7 for s in steps)
     # the sensor's window mean against the true spin rate of the same instant: the bogie
     # decelerates by < 1 m/s^2 here, half a window of lag is < 0.05 % of the speed
