@@ -16,6 +16,7 @@ own process and DDS domain; the test client and the command flood are other proc
 Start-up errors (files, options), the watchdog, a controller restart and shutdown by signal
 are in test_node_cli.py.
 """
+import itertools
 import math
 import subprocess
 import sys
@@ -144,8 +145,9 @@ def _stamp_clock_ns(msg: Clock) -> int:
 
 
 def test_command_flood_lets_no_bad_value_in_and_the_node_keeps_answering(client, node, domain):
-    """10 000 commands/s for 5 s from another process, half of them valid (the brake in
-    force), half NaN (refused).
+    """10 000 commands/s for 5 s from another process, half valid, half NaN.
+
+    Half of them valid (the brake in force), half NaN (refused).
 
     What holds on any machine, however busy: no NaN gets in (the brake command and the state
     stay finite and as commanded), the node answers a service call during the flood, and
@@ -192,7 +194,7 @@ def test_command_flood_lets_no_bad_value_in_and_the_node_keeps_answering(client,
     stamps = [_stamp_clock_ns(m) for _, m in window]
     assert len(stamps) >= 2
     period_ns = 10_000_000  # publish_rate 100 Hz: the clock moves in whole publish periods
-    steps = [b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
+    steps = [b - a for a, b in itertools.pairwise(stamps)]
     assert all(d > 0 and d % period_ns == 0 for d in steps), sorted(set(steps))[:5]
     assert node.alive()
     brake.publish(Float64(data=0.0))
@@ -252,10 +254,13 @@ def test_bad_parameters_are_refused_with_reason_and_keep_their_value(client):
 
 
 def test_numerical_fault_halts_node_keeps_answering_reset_recovers(client, node):
-    """A numerical fault (a non-finite state, made by the testing aid ``fault_injection``:
-    the physics itself gives none from any accepted input - a 5e5 N lateral force on a
-    slippery rail now just presses the flange) halts the physics: ERROR diagnostic, one log
-    line with the cause and the simulation time; the node keeps answering; reset recovers."""
+    """A numerical fault halts the physics; the node keeps answering; reset recovers.
+
+    A numerical fault (a non-finite state, made by the testing aid ``fault_injection``: the physics
+    itself gives none from any accepted input - a 5e5 N lateral force on a slippery rail now just
+    presses the flange) halts the physics: ERROR diagnostic, one log line with the cause and the
+    simulation time; the node keeps answering; reset recovers.
+    """
     diag = client.record(DiagnosticArray, '/diagnostics')
     clock = client.record(Clock, '/clock')
     lateral = client.publisher(Float64, '/wheelset_0/lateral_force', BEST_EFFORT_QOS)
@@ -306,7 +311,7 @@ def test_numerical_fault_halts_node_keeps_answering_reset_recovers(client, node)
     stamps = [_stamp_clock(c) for _, c in clock[n_clock:]]
     # the stamp is whole nanoseconds; t_fault a float of the same time (1 ns allowance)
     assert stamps[0] >= t_fault - 1e-9
-    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    assert all(b > a for a, b in itertools.pairwise(stamps))
     client.wait_for(lambda: _status(diag[-1][1], SIMULATOR).level == DiagnosticStatus.OK,
                     timeout=5.0, what='the simulator OK again')
     assert _values(diag[-1][1], SIMULATOR)['numerical_health'] == 'ok'

@@ -1,9 +1,12 @@
-"""The node's ROS interface over DDS: topics and types, rates, real-time tracking, command
-latency, refused commands, parameters, services and diagnostics.
+"""The node's ROS interface over DDS.
+
+Topics and types, rates, real-time tracking, command latency, refused commands, parameters,
+services and diagnostics.
 
 One node for the module, started with no arguments (the embedded default scenario: the
 single-wheelset bogie at 25 m/s, real time), in its own process and DDS domain.
 """
+import itertools
 import math
 import signal
 import statistics
@@ -83,8 +86,11 @@ def test_default_scenario_rolls_at_25_mps_without_brake(client):
 
 
 def test_rates_and_sim_time_tracks_wall_clock(client):
-    """20 s at real_time_factor 1: every state topic at 100 Hz within 10 %, simulated time
-    within 1 % of wall time (and no drift between the start and the end)."""
+    """20 s at real_time_factor 1.
+
+    Every state topic at 100 Hz within 10 %, simulated time within 1 % of wall time (and no drift
+    between the start and the end).
+    """
     records = {topic: client.record(t, topic) for topic, t in STATE_TOPICS.items()}
     diagnostics = client.record(DiagnosticArray, '/diagnostics')
     client.wait_for(lambda: all(records.values()), what='first messages')
@@ -209,8 +215,10 @@ def test_speed_decelerates_under_brake(client):
     ('brake_shoe_force', -5.0), ('traction_torque', 3e5), ('lateral_force', -math.inf),
 ])
 def test_bad_commands_are_refused(client, node, command, bad):
-    """A bad value is refused with a warning naming topic and value; the last valid command
-    stays in force (the diagnostics show the node's command values)."""
+    """A bad value is refused with a warning naming topic and value.
+
+    The last valid command stays in force (the diagnostics show the node's command values).
+    """
     topic = f'/wheelset_0/{command}'
     diagnostics = client.record(DiagnosticArray, '/diagnostics')
     pub = client.publisher(Float64, topic, BEST_EFFORT_QOS)
@@ -281,7 +289,7 @@ def test_reset_keeps_time_increasing(client):
     n = len(clock)
     client.wait_for(lambda: len(clock) > n + 2, what='clock after reset')
     stamps = [seconds_from_stamp(c.clock) for _, c in clock]
-    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
+    assert all(b > a for a, b in itertools.pairwise(stamps))
     assert stamps[-1] > before
 
 

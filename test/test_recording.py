@@ -9,6 +9,7 @@ received. Then the recording tool ``bogie_sim_record`` runs in a process of its 
 
 One paused simulator for the module.
 """
+import itertools
 import signal
 import subprocess
 import sys
@@ -169,10 +170,13 @@ def test_record_to_mcap_and_read_back(sim, tmp_path):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_bogie_sim_record_killed_mid_run_leaves_a_complete_bag(sim, tmp_path, sig):
-    """The tool records N lock-stepped periods (content known), then the simulator streams in
-    real time and the tool is killed mid-stream: exit 0, the bag reads back with every stepped
-    message, stamps of one period apart, log times = receive times (wall clock)."""
-    node, client, domain = sim
+    """The tool records N lock-stepped periods (content known).
+
+    Then the simulator streams in real time and the tool is killed mid-stream: exit 0, the bag
+    reads back with every stepped message, stamps of one period apart, log times = receive times
+    (wall clock).
+    """
+    _node, client, domain = sim
     out = tmp_path / 'run.mcap'   # a trailing .mcap names the bag directory 'run'
     t_start = time.time_ns()
     tool = subprocess.Popen([sys.executable, '-m', 'bogie_sim_ros.record', '-o', str(out)],
@@ -233,7 +237,7 @@ def test_bogie_sim_record_killed_mid_run_leaves_a_complete_bag(sim, tmp_path, si
         assert all(t_start <= t <= t_end for t in log_times), topic
         assert log_times == sorted(log_times), topic
     stamps = [_ns(m.header.stamp) for _, m in by_topic['/wheelset_0/odom']]
-    steps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    steps = [b - a for a, b in itertools.pairwise(stamps)]
     assert steps == [PERIOD_NS] * len(steps)  # no period missing, none twice
     # the topics' readers may have been matched a period apart, and the tool may be stopped
     # between two topics of a period: compare the periods both have
