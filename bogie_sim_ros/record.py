@@ -44,8 +44,16 @@ import sys
 import threading
 import time
 
-__all__ = ['BagWriter', 'COMMAND_TOPICS', 'STATE_TOPICS', 'bag_directory', 'main', 'reindex',
-           'simulator_topics', 'type_name']
+__all__ = [
+    'COMMAND_TOPICS',
+    'STATE_TOPICS',
+    'BagWriter',
+    'bag_directory',
+    'main',
+    'reindex',
+    'simulator_topics',
+    'type_name',
+]
 
 #: Longest time (s) a received message may wait in memory before it is on the disk.
 MAX_FLUSH_INTERVAL = 1.0
@@ -78,7 +86,7 @@ def type_name(msg_type) -> str:
 
 
 def _message_class(name: str):
-    """The rclpy message class of 'pkg/msg/Type' (rosidl_runtime_py is not on PyPI)."""
+    """Return the rclpy message class of 'pkg/msg/Type' (rosidl_runtime_py is not on PyPI)."""
     import importlib
 
     package, kind, cls = name.split('/')
@@ -105,7 +113,7 @@ def simulator_topics(wheelsets: int = 1, namespace: str = '', commands: bool = F
 
 
 def bag_directory(output: str) -> Path:
-    """The bag directory of ``-o``: a trailing ``.mcap`` names the directory, not a file."""
+    """Return the bag directory of ``-o``: a trailing ``.mcap`` names the directory, not a file."""
     path = Path(output)
     return path.with_suffix('') if path.suffix == '.mcap' else path
 
@@ -187,9 +195,11 @@ class BagWriter:
             self._writer.close()
 
     def __enter__(self):
+        """Return the writer itself (``with BagWriter(...) as bag``)."""
         return self
 
     def __exit__(self, *exc):
+        """Close the bag (its summary and index) on leaving the ``with`` block."""
         self.close()
 
 
@@ -303,12 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Stopped(Exception):
+class _StoppedError(Exception):
     """A signal arrived while the recorder was still setting up."""
 
 
 def _check_options(opts) -> str | None:
-    """The reason the options cannot be used, or None."""
+    """Return the reason the options cannot be used, or None."""
     if (opts.output is None) == (opts.reindex is None):
         return 'give either -o/--output (record) or --reindex BAG'
     for name in ('duration', 'discovery_timeout'):
@@ -327,14 +337,14 @@ def _resolve_types(node, executor, wanted: list, known: dict, timeout: float,
                    stop: threading.Event) -> dict:
     """{topic: type name}: known simulator types, others discovered from the ROS graph.
 
-    Raises _Stopped as soon as ``stop`` is set (a signal during discovery).
+    Raises _StoppedError as soon as ``stop`` is set (a signal during discovery).
     """
     topics = {t: known[t] for t in wanted if t in known}
     unknown = [t for t in wanted if t not in known]
     deadline = time.monotonic() + timeout
     while unknown:
         if stop.is_set():
-            raise _Stopped
+            raise _StoppedError
         graph = dict(node.get_topic_names_and_types())
         for t in list(unknown):
             if graph.get(t):
@@ -373,7 +383,7 @@ def main(args=None) -> int:
     prog = 'bogie_sim_record'
     try:
         own = remove_ros_args(argv)[1:]
-    except Exception as exc:  # rcl's parse errors
+    except Exception as exc:  # noqa: BLE001 - rcl's parse errors: one line, exit 2
         print(f'{prog}: error: invalid ROS arguments: {exc}'.splitlines()[0], file=sys.stderr)
         return 2
     opts = build_parser().parse_args(own)
@@ -420,7 +430,7 @@ def main(args=None) -> int:
             topics = simulator_topics(opts.wheelsets, opts.namespace, commands=opts.commands)
         try:
             bag = BagWriter(bag_path, topics, flush_interval=opts.flush_interval)
-        except Exception as exc:  # rosbags' WriterError, OSError: one line
+        except Exception as exc:  # noqa: BLE001 - rosbags' WriterError, OSError...: one line
             raise ValueError(f'cannot create the bag {bag_path}: {exc}') from None
         receiving = []
         for topic, name in topics.items():
@@ -466,7 +476,7 @@ def main(args=None) -> int:
         while not stop.is_set() and time.monotonic() < end:
             executor.spin_once(timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
             bag.flush_if_due()
-    except (KeyboardInterrupt, ExternalShutdownException, _Stopped):
+    except (KeyboardInterrupt, ExternalShutdownException, _StoppedError):
         pass
     except ValueError as exc:
         print(f'{prog}: error: {exc}', file=sys.stderr)

@@ -13,9 +13,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .physics.params import ParamSpec, unit_text
 
 __all__ = [
-    'STATE_QOS', 'COMMAND_QOS', 'stamp_from_seconds', 'seconds_from_stamp',
-    'quaternion_from_roll_spin_yaw', 'angular_velocity_from_rates', 'descriptor_for',
-    'ros_type_for', 'plain_value', 'ros_parameter',
+    'COMMAND_QOS',
+    'STATE_QOS',
+    'angular_velocity_from_rates',
+    'descriptor_for',
+    'plain_value',
+    'quaternion_from_roll_spin_yaw',
+    'ros_parameter',
+    'ros_type_for',
+    'seconds_from_stamp',
+    'stamp_from_seconds',
 ]
 
 # State topics are meant for `ros2 topic echo`, `ros2 bag record`, PlotJuggler and controllers:
@@ -46,7 +53,7 @@ def stamp_from_seconds(t: float):
     """
     from builtin_interfaces.msg import Time
 
-    ns = int(round(t * 1e9))
+    ns = round(float(t) * 1e9)   # float(): a numpy scalar's round() is no int on numpy < 2
     sec, nanosec = divmod(ns, 1_000_000_000)
     return Time(sec=sec, nanosec=nanosec)
 
@@ -188,8 +195,11 @@ def plain_value(value):
 
 
 def ros_parameter(spec: ParamSpec, value) -> Parameter:
-    """A ``Parameter`` holding ``value`` (canonical, from ``validate_value``) with the ROS type
-    of ``spec``; a float_or_array value of one element stays an array, a bare number a double."""
+    """Return a ``Parameter`` holding ``value`` with the ROS type of ``spec``.
+
+    ``value`` is canonical (from ``validate_value``); a float_or_array value of one element
+    stays an array, a bare number a double.
+    """
     if spec.kind == 'float_or_array':
         if isinstance(value, (int, float)):
             return Parameter(spec.name, Parameter.Type.DOUBLE, float(value))

@@ -44,8 +44,11 @@ SENSOR_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 
 def load_controller(spec: str):
-    """The control law of ``spec``: 'builtin' (SlipWsp) or 'MODULE:CLASS' (a
-    :class:`~bogie_sim_ros.wsp.WspController`); ValueError with the reason otherwise."""
+    """Return the control law of ``spec``: 'builtin' (SlipWsp) or 'MODULE:CLASS'.
+
+    'MODULE:CLASS' names a :class:`~bogie_sim_ros.wsp.WspController`; ValueError with the
+    reason otherwise.
+    """
     if spec == 'builtin':
         from .wsp import SlipWsp
 
@@ -156,7 +159,7 @@ class WspControllerNode(Node):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The controller's command line: no options of its own, ROS arguments after --ros-args."""
+    """Return the controller's command line: no options of its own, ROS ones after --ros-args."""
     parser = argparse.ArgumentParser(
         prog='bogie_wsp_controller',
         description='Example wheel-slide-protection controller for bogie_sim_node: reads the '
@@ -185,7 +188,7 @@ def main(args=None) -> int:
     build_parser().parse_args(own_args)  # --help: usage, exit 0; unknown options: exit 2
     try:
         rclpy.init(args=argv)
-    except Exception as exc:  # bad --ros-args
+    except Exception as exc:  # noqa: BLE001 - rcl's errors for bad --ros-args: one line, exit 2
         print(f'bogie_wsp_controller: error: {str(exc).splitlines()[0]}', file=sys.stderr)
         return 2
     node = None

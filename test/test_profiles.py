@@ -20,7 +20,7 @@ def s1002():
 
 def _sections_F(S_mm):
     with open(os.path.join(PKG_DATA, 's1002_wheel_profile_sections.json')) as fh:
-        return P._s1002_F(np.asarray(S_mm, float), json.load(fh)['sections'])
+        return P._s1002_f(np.asarray(S_mm, float), json.load(fh)['sections'])
 
 
 def test_s1002_fit_error(s1002):

@@ -18,12 +18,14 @@ import numpy as np
 from ..physics import model as mdl
 from ..physics.model_table import M_KH, N_MODEL_FIELDS, SLOT_GAP, SLOT_MECH
 
-__all__ = ['mechanical_energy', 'energy_terms', 'forward_momentum']
+__all__ = ['energy_terms', 'forward_momentum', 'mechanical_energy']
 
 
 def energy_terms(sim) -> dict:
-    """Energy terms of the current state, J: dict with ``kinetic``, ``gravity``, ``springs``,
-    ``flange`` and their sum ``total``."""
+    """Return the energy terms of the current state, J.
+
+    A dict with ``kinetic``, ``gravity``, ``springs``, ``flange`` and their sum ``total``.
+    """
     model = sim.model
     d = model.data
     q = np.ascontiguousarray(sim.state.q, dtype=float)

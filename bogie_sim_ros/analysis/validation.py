@@ -51,8 +51,11 @@ KINDS = ('independent', 'calibrated', 'arithmetic')
 
 
 def _row(quantity, reference, source, value, tolerance, passed, unit='', kind='independent'):
-    """One table row; ``passed`` None marks an informational row (reported, not judged);
-    ``kind`` one of :data:`KINDS` (module notes)."""
+    """Return one table row.
+
+    ``passed`` None marks an informational row (reported, not judged); ``kind`` is one of
+    :data:`KINDS` (module notes).
+    """
     if kind not in KINDS:
         raise ValueError(f'row kind {kind!r} not one of {KINDS}')
     return {'quantity': quantity, 'reference': reference, 'source': source, 'value': value,
@@ -240,7 +243,7 @@ def sliding_lateral_period(wheelset_masses, frame_mass, spring_stiffness, grav_s
     ``K x = omega^2 M x``.
     """
     n = len(wheelset_masses)
-    m = np.diag(list(wheelset_masses) + [frame_mass])
+    m = np.diag([*list(wheelset_masses), frame_mass])
     k = np.zeros((n + 1, n + 1))
     for i in range(n):
         k[i, i] += grav_stiffnesses[i] + spring_stiffness
@@ -294,9 +297,11 @@ def _fit_sliding_motion(t, y, V, guess):
 
 
 def sliding_motion(t, y, V, t_from, v_min=0.5):
-    """Period (s) and envelope exponent n (A ~ V^n) of the lateral motion after ``t_from``
-    while V > ``v_min`` (see :func:`_fit_sliding_motion`); nan if there is less than about a
-    period of motion."""
+    """Return the period (s) and envelope exponent n (A ~ V^n) of the lateral motion.
+
+    The motion after ``t_from`` while V > ``v_min`` (see :func:`_fit_sliding_motion`); nan if
+    there is less than about a period of motion.
+    """
     sel = (t >= t_from) & (V > v_min)
     t, y, V = t[sel], y[sel], V[sel]
     if len(t) < 10:
@@ -464,10 +469,13 @@ def case_fig09(physics_rate=1000.0):
 
 
 def case_fig09_s1002():
-    """Fig. 9's brake on S1002 / UIC60 1:40: the post-lock period with a stiff gravitational
-    stiffness (the contact jump near the centre): the frame swings on the lateral springs over a
-    wheelset held by k_g. The envelope is then damped by the suspension's lateral dampers as
-    well as by friction, so the sqrt(V) closed form does not apply (info row)."""
+    """Fig. 9's brake on S1002 / UIC60 1:40: the post-lock period with a stiff k_g.
+
+    The gravitational stiffness is stiff there (the contact jump near the centre): the frame
+    swings on the lateral springs over a wheelset held by k_g. The envelope is then damped by
+    the suspension's lateral dampers as well as by friction, so the sqrt(V) closed form does not
+    apply (info row).
+    """
     sim = Simulation.from_params_file(config_path('paper_fig09.yaml'),
                                       overrides={'wheel_profile': 'S1002'})
     p = sim.params
@@ -562,7 +570,7 @@ def case_two_wheelsets():
 
 
 def flange_rows(label, sim, rec, t_lock):
-    """Does the skidding leading wheelset reach flange contact? Judged against an energy bound.
+    """Judge against an energy bound whether the skidding leading wheelset reaches the flange.
 
     After the lock the sliding friction only dissipates and the gravitational stiffness k_g is
     conservative, so the leading wheelset's lateral excursion cannot exceed
@@ -595,8 +603,9 @@ def flange_rows(label, sim, rec, t_lock):
 
 
 def case_standstill():
-    """Braking to standstill from 25 m/s in every braking case: finite, no reversal of a braked
-    wheelset, and the bogie stays still.
+    """Braking to standstill from 25 m/s in every braking case.
+
+    Finite, no reversal of a braked wheelset, and the bogie stays still.
 
     With only the leading wheelset braked (Fig. 12) the unbraked trailing wheelset is free to
     roll: when the leading one stops, the frame swings back on the soft longitudinal springs

@@ -1,5 +1,7 @@
-"""Baseline: the single-wheelset case with ``scipy.integrate.solve_ivp`` (RK45) at the same
-accuracy as ours, as the wall-time ratio baseline / ours."""
+"""Baseline: the single-wheelset case with ``scipy.integrate.solve_ivp`` (RK45).
+
+At the same accuracy as ours, as the wall-time ratio baseline / ours.
+"""
 import time
 
 import numpy as np
@@ -107,7 +109,7 @@ def bench_baseline(rep, Simulation, quick):
     path = config_path('paper_fig07.yaml')
     duration = 1.0 if quick else 2.0   # the disturbance is at 0.4 s (10 m at 25 m/s)
     every = 0.01
-    ns = int(round(duration / every))
+    ns = round(duration / every)   # both Python floats: round() gives an int
     ref = _lateral_samples(Simulation.from_params_file(path, {'physics_rate': 20000.0}), ns,
                            every)
     sim = Simulation.from_params_file(path)

@@ -12,7 +12,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def config_path(name: str) -> Path:
-    """A scenario file of config/: the repository's, else the installed package's."""
+    """Return a scenario file of config/: the repository's, else the installed package's."""
     path = REPO / 'config' / name
     if not path.exists():
         try:
@@ -33,6 +33,7 @@ class Report:
         self.details = {}
 
     def add(self, name, value, unit=''):
+        """Record figure ``name`` (``value`` in ``unit``) and print it as one line."""
         self.figures[name] = {'value': value, 'unit': unit}
         if isinstance(value, float):
             text = f'{value:.4g}' if math.isfinite(value) else str(value)
@@ -41,9 +42,11 @@ class Report:
         print(f'{name}: {text} {unit}'.rstrip(), flush=True)
 
     def detail(self, name, value):
+        """Record ``value`` under ``name`` in the details (JSON only, not printed)."""
         self.details[name] = value
 
     def write_json(self, path):
+        """Write the figures and details to ``path`` as JSON."""
         with open(path, 'w', encoding='utf-8') as f:
             json.dump({'figures': self.figures, 'details': self.details}, f, indent=2)
             f.write('\n')
@@ -51,12 +54,12 @@ class Report:
 
 
 def percentile(samples, p: float) -> float:
-    """The ``p``-th percentile of ``samples``."""
+    """Return the ``p``-th percentile of ``samples``."""
     return float(np.percentile(np.asarray(samples, dtype=float), p))
 
 
 def load_average() -> float:
-    """The machine's 1-minute load average (/proc/loadavg), nan if unknown."""
+    """Return the machine's 1-minute load average (/proc/loadavg), nan if unknown."""
     try:
         return os.getloadavg()[0]
     except OSError:

@@ -11,6 +11,7 @@ import time
 
 
 def main(argv=None) -> int:
+    """Publish the flood of the module notes; ``argv``: TOPIC RATE DURATION VALUE [VALUE ...]."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from std_msgs.msg import Float64

@@ -36,6 +36,7 @@ __all__ = ['build_parser', 'main']
 
 
 def build_parser():
+    """Return the argument parser of ``python -m bogie_sim_ros.bench``."""
     p = argparse.ArgumentParser(prog='python -m bogie_sim_ros.bench',
                                 description='Performance figures (doc/benchmarks.md).')
     p.add_argument('--quick', action='store_true',
@@ -57,6 +58,7 @@ def build_parser():
 
 
 def main(argv=None):
+    """Measure and print the figures of the parts the options select."""
     args = build_parser().parse_args(argv)
     rep = Report()
     cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()

@@ -5,9 +5,12 @@ __all__ = ['bench_wsp_test']
 
 
 def bench_wsp_test(rep, quick):
-    """Stops of ``config/wsp_low_adhesion.yaml`` (the four-axle vehicle's 25 m/s stop on
-    mu 0.05 with the example WSP) on all cores, two per core (one with ``--quick``): runs per
-    minute of wall time, process start-up included, the reference stop not."""
+    """Measure the wsp-test throughput: runs per minute of wall time on all cores.
+
+    Stops of ``config/wsp_low_adhesion.yaml`` (the four-axle vehicle's 25 m/s stop on mu 0.05
+    with the example WSP), two per core (one with ``--quick``); process start-up included, the
+    reference stop not.
+    """
     from ..wsp_test.campaign import default_jobs, runs_per_minute
 
     jobs = default_jobs()

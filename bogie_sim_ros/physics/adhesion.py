@@ -76,11 +76,28 @@ from .errors import ConfigError
 from .params import RAILS
 
 __all__ = [
-    'RAILS', 'ZF_START', 'ZF_END', 'ZF_MU', 'ZF_RAIL', 'ZF_FALLA', 'ZF_FALLB', 'ZF_OFFSET',
-    'ZF_NCELLS', 'ZF_CELL', 'N_ZONE_FIELDS', 'MAX_CELLS', 'RUNTIME_PARAMETERS',
-    'zone_at', 'available_friction', 'deposit_friction_energy', 'stored_energy',
-    'AdhesionData', 'adhesion_before_step', 'adhesion_after_step',
-    'check_adhesion_params', 'RailAdhesion',
+    'MAX_CELLS',
+    'N_ZONE_FIELDS',
+    'RAILS',
+    'RUNTIME_PARAMETERS',
+    'ZF_CELL',
+    'ZF_END',
+    'ZF_FALLA',
+    'ZF_FALLB',
+    'ZF_MU',
+    'ZF_NCELLS',
+    'ZF_OFFSET',
+    'ZF_RAIL',
+    'ZF_START',
+    'AdhesionData',
+    'RailAdhesion',
+    'adhesion_after_step',
+    'adhesion_before_step',
+    'available_friction',
+    'check_adhesion_params',
+    'deposit_friction_energy',
+    'stored_energy',
+    'zone_at',
 ]
 
 # RAILS (params.py): the values of ``adhesion_zones.rail``; a zone's ZF_RAIL is the index.
@@ -190,7 +207,7 @@ def available_friction(track_x, time, base_mu, base_fall_A, base_fall_B, schedul
                 h = zones[k, ZF_CELL]
                 n = int(zones[k, ZF_NCELLS])
                 # successor of the contact's cell: rail the contact has not covered yet
-                j = int(math.floor((x - zones[k, ZF_START]) / h)) + 1
+                j = math.floor((x - zones[k, ZF_START]) / h) + 1   # an int64 under numba too
                 if j < n:
                     e_per_m = energy[int(zones[k, ZF_OFFSET + side]) + j] / h
                     c = math.exp(-e_per_m / cleaning_energy)
@@ -208,12 +225,12 @@ def _deposit_in_zone(zones, k, side, lo, hi, amount, energy):
     h = zones[k, ZF_CELL]
     n = int(zones[k, ZF_NCELLS])
     base = int(zones[k, ZF_OFFSET + side])
-    j0 = min(n - 1, max(0, int(math.floor((lo - start) / h))))
+    j0 = min(n - 1, max(0, math.floor((lo - start) / h)))   # an int64 under numba too
     length = hi - lo
     if not length > 0.0:
         energy[base + j0] += amount
         return
-    j1 = min(n - 1, max(0, int(math.floor((hi - start) / h))))
+    j1 = min(n - 1, max(0, math.floor((hi - start) / h)))
     given = 0.0
     for j in range(j0, j1):
         overlap = min(hi, start + (j + 1) * h) - max(lo, start + j * h)
@@ -281,8 +298,10 @@ def deposit_friction_energy(x_from, x_to, power, dt, zones, energy):
 
 @njit
 def stored_energy(energy):
-    """Energy held by the zone cells (both rails), J: the dissipated energy minus what fell
-    outside every zone."""
+    """Return the energy held by the zone cells (both rails), J.
+
+    The dissipated energy minus what fell outside every zone.
+    """
     total = 0.0
     for j in range(energy.shape[0] - 2):
         total += energy[j]
@@ -305,10 +324,12 @@ AdhesionData.__doc__ = 'The arrays of the adhesion hooks of the step loop (RailA
 
 @njit
 def adhesion_before_step(adh, track_x, time, friction_coefficient, falling_friction):
-    """Step-loop hook before a step: mu0 per contact at the contacts' x (m, model coordinate)
-    and ``time`` (s of the run) into ``friction_coefficient`` (nw, 2), the falling law's A, B
-    into ``falling_friction`` (nw, 2, 2); remembers the x. Nothing when ``adh.enabled[0]``
-    is 0."""
+    """Step-loop hook before a step: write each contact's friction law for this step.
+
+    mu0 per contact at the contacts' x (m, model coordinate) and ``time`` (s of the run) into
+    ``friction_coefficient`` (nw, 2), the falling law's A, B into ``falling_friction``
+    (nw, 2, 2); remembers the x. Nothing when ``adh.enabled[0]`` is 0.
+    """
     if not adh.enabled[0] > 0.0:
         return
     available_friction(track_x, time, adh.base_mu, adh.clean_fall[0], adh.clean_fall[1],
@@ -322,8 +343,11 @@ def adhesion_before_step(adh, track_x, time, friction_coefficient, falling_frict
 
 @njit
 def adhesion_after_step(adh, track_x, power, h):
-    """Step-loop hook after a step of h (s): the contacts' frictional power (W) times h into
-    the rail memory, over the rail covered since :func:`adhesion_before_step`."""
+    """Step-loop hook after a step of h (s): deposit the frictional energy in the rail memory.
+
+    The contacts' frictional power (W) times h, over the rail covered since
+    :func:`adhesion_before_step`.
+    """
     if not adh.enabled[0] > 0.0:
         return
     deposit_friction_energy(adh.x_from, track_x, power, h, adh.zones, adh.energy)
@@ -331,7 +355,7 @@ def adhesion_after_step(adh, track_x, power, h):
 
 # ============================================================================ parameters
 def _zone_lists(p):
-    """The zone lists of a resolved parameter dict, with rails and falling laws filled in."""
+    """Return the zone lists of a resolved parameter dict, with rails and falling laws filled."""
     start = list(p['adhesion_zones.start'])
     end = list(p['adhesion_zones.end'])
     mu = list(p['adhesion_zones.friction_coefficient'])
@@ -387,7 +411,7 @@ def _cell_counts(start, end, rail, cell_length):
     """Memory cells of each zone over all the rails it names."""
     out = []
     for s, e, r in zip(start, end, rail, strict=True):
-        per_rail = max(1, int(math.ceil((e - s) / cell_length - 1e-9)))
+        per_rail = max(1, math.ceil((e - s) / cell_length - 1e-9))
         out.append(per_rail * (2 if r == 'both' else 1))
     return out
 
@@ -463,9 +487,11 @@ class RailAdhesion:
         self.reset()
 
     def with_changes(self, params, changes):
-        """A new RailAdhesion for ``params`` (the run's resolved parameters) with ``changes``
-        ({name: value} of :data:`RUNTIME_PARAMETERS`) applied; the rails start uncleaned, the
-        schedule keeps its state and the clean mu is shared. ``params`` is not modified.
+        """Return a new RailAdhesion for ``params`` with ``changes`` applied.
+
+        ``params`` are the run's resolved parameters (not modified), ``changes`` a
+        {name: value} of :data:`RUNTIME_PARAMETERS`; the rails start uncleaned, the schedule
+        keeps its state and the clean mu is shared.
 
         Raises
         ------
@@ -497,8 +523,11 @@ class RailAdhesion:
 
     @property
     def data(self):
-        """:class:`AdhesionData` for the step-loop hooks (``base_mu`` is :attr:`base_mu`
-        itself: writing it changes the clean friction coefficient of the next step)."""
+        """:class:`AdhesionData` for the step-loop hooks.
+
+        Its ``base_mu`` is :attr:`base_mu` itself: writing it changes the clean friction
+        coefficient of the next step.
+        """
         if self._data is None:
             self._data = AdhesionData(
                 np.array([1.0 if self.active else 0.0]), self.base_mu,
@@ -507,9 +536,11 @@ class RailAdhesion:
         return self._data
 
     def override_schedule(self, time):
-        """A run-time change of the clean friction coefficient at ``time`` (s): the schedule
-        steps before it are dropped (the latest change wins; a step at that very time still
-        applies, so re-applying the parameters at a reset keeps a step at t = 0)."""
+        """Drop the schedule steps before a run-time change of the clean mu at ``time`` (s).
+
+        The latest change wins; a step at that very time still applies, so re-applying the
+        parameters at a reset keeps a step at t = 0.
+        """
         keep = self.schedule_times >= time - 1e-12
         self.schedule_times = self.schedule_times[keep].copy()
         self.schedule_mu = self.schedule_mu[keep].copy()
@@ -517,19 +548,25 @@ class RailAdhesion:
 
     @property
     def active(self):
-        """True when zones or schedule steps exist (else mu is the per-wheelset base and
-        the hooks are skipped)."""
+        """True when zones or schedule steps exist.
+
+        Else mu is the per-wheelset base and the hooks are skipped.
+        """
         return self.zones.shape[0] > 0 or self._schedule_all[0].shape[0] > 0
 
     @property
     def data_off(self):
-        """:attr:`data` with the hooks switched off (evaluations that are not steps of the
-        run, e.g. settling the normal loads)."""
+        """:attr:`data` with the hooks switched off.
+
+        For evaluations that are not steps of the run, e.g. settling the normal loads.
+        """
         return self.data._replace(enabled=np.zeros(1))
 
     def friction(self, track_x, time, base_mu):
-        """``(mu0, fall_A, fall_B)`` per contact at track x (n_wheelsets, 2), arrays of that
-        shape, through the step's kernel :func:`available_friction`."""
+        """Return ``(mu0, fall_A, fall_B)`` per contact at track x (n_wheelsets, 2).
+
+        Arrays of that shape, through the step's kernel :func:`available_friction`.
+        """
         track_x = np.ascontiguousarray(track_x, dtype=float) + self.origin
         nw = track_x.shape[0]
         mu = np.empty((nw, 2))
@@ -552,17 +589,20 @@ class RailAdhesion:
         return float(self.energy.sum())
 
     def stored_energy(self):
-        """The energy held by the zones' memory, J (both rails)."""
+        """Return the energy held by the zones' memory, J (both rails)."""
         return float(stored_energy(self.energy))
 
     def energy_per_metre(self, x, rail):
-        """Dissipated energy per metre of ``rail`` ('left' or 'right') at track x, J/m, as the
-        memory holds it (the cell containing x; 0 outside the zones of that rail)."""
+        """Return the dissipated energy per metre of ``rail`` at track x, J/m.
+
+        ``rail`` is 'left' or 'right'; the value is what the memory holds (the cell containing
+        x; 0 outside the zones of that rail).
+        """
         side = ('left', 'right').index(rail)
         x = float(x) + self.origin
         k = int(zone_at(self.zones, x, side))
         if k < 0:
             return 0.0
         z = self.zones[k]
-        j = min(int(z[ZF_NCELLS]) - 1, int(math.floor((x - z[ZF_START]) / z[ZF_CELL])))
+        j = min(int(z[ZF_NCELLS]) - 1, math.floor((x - z[ZF_START]) / z[ZF_CELL]))
         return float(self.energy[int(z[ZF_OFFSET + side]) + j] / z[ZF_CELL])

@@ -1,5 +1,7 @@
-"""Tread braking: shoe force to brake torque (paper Eq. 1), the no-skid limit (Eq. 3), and the
-shoe-wheel friction coefficient.
+"""Tread braking: shoe force to brake torque, the no-skid limit, shoe-wheel friction.
+
+Shoe force to brake torque (paper Eq. 1), the no-skid limit (Eq. 3), and the shoe-wheel
+friction coefficient.
 
 Paper: *Simulation of bogie dynamics under heavy braking* (``shared/paper``), §3:
 
@@ -33,9 +35,14 @@ source from here, so the default law stays the constant mu_b. The functions take
 from ._jit import njit
 
 __all__ = [
-    'STANDARD_GRAVITY', 'brake_torque_from_shoe_force', 'adhesion_limit_force',
-    'max_brake_torque_without_skid', 'max_brake_torque_without_skid_dynamic',
-    'max_longitudinal_force_per_rail', 'skid_free', 'shoe_friction_karwatzki',
+    'STANDARD_GRAVITY',
+    'adhesion_limit_force',
+    'brake_torque_from_shoe_force',
+    'max_brake_torque_without_skid',
+    'max_brake_torque_without_skid_dynamic',
+    'max_longitudinal_force_per_rail',
+    'shoe_friction_karwatzki',
+    'skid_free',
 ]
 
 #: Gravity used for the paper's numbers (its 16.48 kN = 0.3 * 11200 kg * 9.81 m/s^2 / 2).
@@ -102,7 +109,9 @@ def max_longitudinal_force_per_rail(rail_friction, supported_mass, n_wheels=2,
 
 
 def max_brake_torque_without_skid(rail_friction, normal_loads, wheel_radius):
-    """Static form of Eq. 3 for a wheelset: ``T_max = sum_w mu_r N_W r0`` (no rotary inertia).
+    """Return Eq. 3's static limit for a wheelset: ``T_max = sum_w mu_r N_W r0``.
+
+    No rotary inertia.
 
     This is the paper's estimate (§5.1: about 14 kN m for 11 200 kg, mu = 0.3, r0 = 0.425 m).
 

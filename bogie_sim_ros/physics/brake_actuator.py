@@ -1,5 +1,7 @@
-"""Brake actuator per wheelset: a direct torque, or a pneumatic brake cylinder with the hold and
-dump valves of a wheel-slide-protection (WSP) unit, its rigging and its friction pair.
+"""Brake actuator per wheelset: a direct torque, or a pneumatic brake cylinder.
+
+The pneumatic brake cylinder comes with the hold and dump valves of a wheel-slide-protection
+(WSP) unit, its rigging and its friction pair.
 
 ``brake.actuator: torque`` (default, the paper's cases): the brake torque is the commanded torque
 (``set_brake_torque`` / ``set_brake_shoe_force``), applied at the next physics step; nothing of
@@ -53,8 +55,13 @@ from .brake import brake_torque_from_shoe_force, shoe_friction_karwatzki
 from .errors import ConfigError
 
 __all__ = [
-    'ATMOSPHERIC_PRESSURE', 'ACTUATORS', 'FRICTION_PAIRS', 'BrakeActuators', 'actuator_step',
-    'pneumatic_brake_torque', 'first_order_pressure_update',
+    'ACTUATORS',
+    'ATMOSPHERIC_PRESSURE',
+    'FRICTION_PAIRS',
+    'BrakeActuators',
+    'actuator_step',
+    'first_order_pressure_update',
+    'pneumatic_brake_torque',
 ]
 
 #: Standard atmosphere, Pa (ISO 2533): the reference of "free air" volumes.
@@ -205,8 +212,9 @@ class BrakeActuators:
         n_dead = n_valve = 0
         self.supply_pressure = float(params['brake.supply_pressure'])
         if self.pneumatic:
-            n_dead = int(round(float(params['brake.dead_time']) / self.dt))
-            n_valve = int(round(float(params['brake.valve_response_time']) / self.dt))
+            # Python floats (self.dt = float(dt)): round() gives an int
+            n_dead = round(float(params['brake.dead_time']) / self.dt)
+            n_valve = round(float(params['brake.valve_response_time']) / self.dt)
             pair = params['brake.friction_pair']
             if pair not in FRICTION_PAIRS:
                 raise ConfigError(f"parameter 'brake.friction_pair': unknown value {pair!r}; "
@@ -316,7 +324,7 @@ class BrakeActuators:
         return self.AS[:, S_AIR].copy()
 
     def torque_from_pressure(self, pressure, speed=0.0):
-        """The force chain alone: brake torque (N m) of one wheelset at ``pressure`` (Pa)."""
+        """Return the brake torque (N m) of one wheelset at ``pressure`` (Pa): the force chain."""
         return float(pneumatic_brake_torque(float(pressure), self.AP[0], float(speed)))
 
     def step(self, h, u, speed_index, brake_cmd):

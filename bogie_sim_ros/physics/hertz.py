@@ -31,9 +31,16 @@ import math
 from ._jit import njit
 
 __all__ = [
-    'contact_modulus', 'hertz_semi_axes', 'hertz_coefficients', 'hertz_stiffness',
-    'hertz_normal_force', 'hertz_penetration', 'hertz_max_pressure',
-    'semi_axes_from_coefficients', 'hertz_force_from_stiffness', 'hertz_force_and_slope',
+    'contact_modulus',
+    'hertz_coefficients',
+    'hertz_force_and_slope',
+    'hertz_force_from_stiffness',
+    'hertz_max_pressure',
+    'hertz_normal_force',
+    'hertz_penetration',
+    'hertz_semi_axes',
+    'hertz_stiffness',
+    'semi_axes_from_coefficients',
 ]
 
 # Below this eccentricity m = e^2 the differences K - E and E/(1-m) - K lose digits to
@@ -204,7 +211,7 @@ def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=2.1e11
 
 def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=2.1e11,
                        poisson=0.3):
-    """Normal force of an elastic (e.g. flange) contact from its penetration.
+    """Return the normal force of an elastic (e.g. flange) contact from its penetration.
 
     ``N = K_H delta^(3/2)`` for ``delta > 0``, else 0 (no tension).
 

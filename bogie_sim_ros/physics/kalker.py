@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-__all__ = ['kalker_coefficients', 'kalker_table', 'POISSON_NODES', 'AOB_MIN', 'AOB_MAX']
+__all__ = ['AOB_MAX', 'AOB_MIN', 'POISSON_NODES', 'kalker_coefficients', 'kalker_table']
 
 POISSON_NODES = (0.0, 0.25, 0.5)
 AOB_MIN = 0.1
@@ -46,7 +46,7 @@ _TABLE = None          # (a_over_b nodes, array[3 coefs, 3 nu, n nodes])
 
 
 def kalker_table():
-    """The tabulated values: ``(a_over_b, coefs)`` with ``coefs[k, j, i]``.
+    """Return the tabulated values: ``(a_over_b, coefs)`` with ``coefs[k, j, i]``.
 
     k = 0, 1, 2 for C11, C22, C23; j indexes nu in :data:`POISSON_NODES`; i the a/b node.
     Read once from ``data/kalker_creep_coefficients.csv`` (package data).

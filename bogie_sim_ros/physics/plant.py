@@ -1,5 +1,7 @@
-"""The plant a WSP unit talks to, per wheelset: brake actuator (brake_actuator.py) and tooth-wheel
-speed sensor (speed_sensor.py), bundled for the compiled step loop.
+"""The plant a WSP unit talks to, per wheelset: brake actuator and tooth-wheel speed sensor.
+
+The brake actuator (brake_actuator.py) and the tooth-wheel speed sensor (speed_sensor.py),
+bundled for the compiled step loop.
 
 :class:`PlantData` is a namedtuple of arrays handed to ``integrator.run_fixed_steps``, which
 calls :func:`plant_before_step` before each step (demand and valves -> cylinder pressure ->
@@ -15,7 +17,7 @@ from ._jit import njit
 from .brake_actuator import S_AIR, S_PRESSURE, BrakeActuators, actuator_step
 from .speed_sensor import S_COUNT, S_OMEGA, SpeedSensors, sensor_step
 
-__all__ = ['Plant', 'PlantData', 'plant_before_step', 'plant_after_step']
+__all__ = ['Plant', 'PlantData', 'plant_after_step', 'plant_before_step']
 
 PlantData = namedtuple('PlantData', [
     'AP', 'AS', 'demand', 'hold', 'dump', 'demand_line', 'valve_line',   # brake_actuator
@@ -30,8 +32,10 @@ PlantData.__doc__ = 'Arrays of the brake actuators and speed sensors (see plant.
 
 @njit
 def plant_before_step(h, plant, u, q, brake_torque):
-    """Before a step of length h: pneumatic actuators -> brake_torque[i] (N m); spin angles
-    kept for the sensors."""
+    """Before a step of length h: pneumatic actuators -> brake_torque[i] (N m).
+
+    The spin angles are kept for the sensors.
+    """
     actuator_step(h, plant.AP, plant.AS, plant.demand, plant.hold, plant.dump,
                   plant.demand_line, plant.valve_line, u, plant.speed_index, brake_torque)
     for i in range(plant.spin_index.shape[0]):
@@ -73,17 +77,20 @@ class Plant:
 
     @property
     def pneumatic(self):
+        """True when the brake actuators are pneumatic (brake.actuator: pneumatic)."""
         return self.actuators.pneumatic
 
     def reset(self, q):
-        """Back to the start: cylinders empty, commands cleared, sensors restarted at the spin
-        angles of ``q``; local time 0."""
+        """Go back to the start: cylinders empty, commands cleared, local time 0.
+
+        The sensors restart at the spin angles of ``q``.
+        """
         self.actuators.reset()
         self.sensors.reset(q[self.data.spin_index])
         self.data.clock[0] = 0.0
 
     def wheelset_outputs(self, i):
-        """The plant's fields of wheelset i's ``WheelsetState`` (SI)."""
+        """Return the plant's fields of wheelset i's ``WheelsetState`` (SI)."""
         return {'brake_cylinder_pressure': float(self.data.AS[i, S_PRESSURE]),
                 'brake_air_used': float(self.data.AS[i, S_AIR]),
                 'sensor_angular_velocity': float(self.data.SS[i, S_OMEGA]),

@@ -36,9 +36,20 @@ from ._jit import njit
 from .errors import ConfigError
 
 __all__ = [
-    'Profile', 'spline_eval', 's1002_wheel', 'uic60_rail', 'conical_wheel', 'cylindrical_wheel',
-    'load_wheel_profile', 'load_rail_profile', 'read_profile_points', 'rotate_rail_points',
-    'DATA_DIR', 'TAPE_CIRCLE_FROM_FLANGE_BACK', 'GAUGE_POINT_DEPTH', 'UIC60_TABLE_INCLINATION',
+    'DATA_DIR',
+    'GAUGE_POINT_DEPTH',
+    'TAPE_CIRCLE_FROM_FLANGE_BACK',
+    'UIC60_TABLE_INCLINATION',
+    'Profile',
+    'conical_wheel',
+    'cylindrical_wheel',
+    'load_rail_profile',
+    'load_wheel_profile',
+    'read_profile_points',
+    'rotate_rail_points',
+    's1002_wheel',
+    'spline_eval',
+    'uic60_rail',
 ]
 
 DATA_DIR = os.path.join(os.path.dirname(__file__), 'data')
@@ -213,7 +224,7 @@ def _fit_uniform(x_mm, y_mm, source, lo_mm=None, hi_mm=None, target_rms_mm=_TARG
     lo = x[0] if lo_mm is None else max(lo_mm, x[0])
     hi = x[-1] if hi_mm is None else min(hi_mm, x[-1])
     step = _GRID_STEP * 1e3
-    n = max(int(math.floor((hi - lo) / step)), 4)
+    n = max(math.floor((hi - lo) / step), 4)
     grid = lo + step * np.arange(n + 1)
     cs = CubicSpline(grid * 1e-3, best(grid) * 1e-3, bc_type='natural')
     coeffs = np.ascontiguousarray(cs.c[::-1].T)    # PPoly gives highest power first
@@ -372,8 +383,8 @@ def _make_wheel(name, S_mm, F_mm, source, split_angle, lo_mm=None, hi_mm=None, m
 DEFAULT_SPLIT_ANGLE = math.radians(50.0)
 
 
-def _s1002_F(S, sections):
-    """F(S) in mm from the piecewise definition (sections A-H)."""
+def _s1002_f(S, sections):
+    """Return the S1002 standard's F(S) in mm from its piecewise definition (sections A-H)."""
     F = np.full_like(S, np.nan)
     for sec in sections:
         a, b = sorted((sec['s_from_mm'], sec['s_to_mm']))
@@ -399,7 +410,7 @@ def s1002_wheel(split_angle=DEFAULT_SPLIT_ANGLE) -> Profile:
     except (OSError, ValueError, KeyError) as exc:
         raise ConfigError(f'{path}: cannot read S1002 definition ({exc})') from None
     S = np.linspace(-62.0, 60.0, 2441)
-    return _make_wheel('S1002', S, _s1002_F(S, sections), path, split_angle)
+    return _make_wheel('S1002', S, _s1002_f(S, sections), path, split_angle)
 
 
 def conical_wheel(conicity=0.05, flange_angle_deg=70.0, root_radius=0.015, tip_radius=0.010,
@@ -576,7 +587,7 @@ def _place_rail(t, h, source):
 
 
 def _make_rail(name, t, h, source, table_inclination, inclination, meta=None):
-    """Common rail pipeline: un-incline, incline, place, cut, smooth (all input in mm)."""
+    """Run the common rail pipeline: un-incline, incline, place, cut, smooth (input in mm)."""
     order = np.argsort(t)
     t, h = t[order], h[order]
     # rotate by the change of inclination, about the top point (any centre works: the rail is

@@ -1,5 +1,6 @@
-"""Tooth-wheel (phonic wheel) axle speed sensors: what a WSP unit measures instead of the true
-angular velocity.
+"""Tooth-wheel (phonic wheel) axle speed sensors.
+
+What a WSP unit measures instead of the true angular velocity.
 
 A phonic wheel with ``N`` teeth on the axle gives one edge per tooth pitch ``2 pi / N`` of the
 spin angle (railway speed sensors give 60 to 300 pulses per revolution, Wikipedia "Wheel speed
@@ -41,7 +42,7 @@ import numpy as np
 from ._jit import njit
 from .errors import ConfigError
 
-__all__ = ['SpeedSensors', 'sensor_step', 'METHODS', 'EDGE_BUFFER']
+__all__ = ['EDGE_BUFFER', 'METHODS', 'SpeedSensors', 'sensor_step']
 
 METHODS = ('count', 'period')
 #: Edge times kept per wheelset (ring buffer): enough for the window and delay at the largest
@@ -89,7 +90,7 @@ def _uniform(ss):
 
 @njit
 def _gauss(ss):
-    """Standard normal deviate (Box-Muller) from the wheelset's own generator."""
+    """Return a standard normal deviate (Box-Muller) from the wheelset's own generator."""
     u1 = _uniform(ss)
     u2 = _uniform(ss)
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
@@ -264,7 +265,7 @@ class SpeedSensors:
             self.SS[i, S_RNG] = float((self.seed * 69069 + 7919 * i + 1) % 2147483646 + 1)
 
     def set_dropout(self, i, on):
-        """Testing aid: lose (True) or restore wheelset i's sensor signal from the next step."""
+        """Lose (True) or restore wheelset i's sensor signal from the next step (testing aid)."""
         if not (isinstance(i, (int, np.integer)) and 0 <= i < self.num_wheelsets):
             raise ValueError(f'no wheelset {i!r} (model has {self.num_wheelsets})')
         self.SS[i, S_DROPOUT] = 1.0 if on else 0.0
@@ -287,8 +288,11 @@ class SpeedSensors:
         return [int(c) for c in self.SS[:, S_SAMPLES]]
 
     def step(self, t0, h, theta0, theta1):
-        """One step outside the compiled loop (adaptive integrator, tests): per-wheelset spin
-        angles at the start and end of the step (sequences, rad)."""
+        """One step outside the compiled loop (adaptive integrator, tests).
+
+        ``theta0``, ``theta1``: per-wheelset spin angles at the start and end of the step
+        (sequences, rad).
+        """
         for i in range(self.num_wheelsets):
             sensor_step(t0, h, float(theta0[i]), float(theta1[i]), self.SP, self.SS,
                         self.edges, i)

@@ -1,4 +1,4 @@
-"""Is the fixed step stable for the model's suspension? (issue 18 item 5)
+"""Is the fixed step stable for the model's suspension? (issue 18 item 5).
 
 The integrator treats the creep forces and the flange contacts implicitly, but the suspension
 (spring-damper elements between bodies, a body's yaw restraint to ground) explicitly: a stiff
@@ -38,7 +38,7 @@ _AXES = ('longitudinal', 'lateral', 'vertical')
 
 
 def _free_coordinates(model) -> np.ndarray:
-    """Indices of the coordinates the step integrates freely."""
+    """Return the indices of the coordinates the step integrates freely."""
     free = []
     nw = model.nw
     pitch_fixed = model.data.body_pitch_fixed
@@ -68,9 +68,11 @@ def _deflections(model, q, u, work):
 
 
 def suspension_matrices(model, state, eps: float = 1e-7):
-    """Suspension Jacobians at ``state``: ``G`` (ns, 3, n) of the deflections with respect to
-    q and ``H`` (ns, 3, n) of the deflection rates with respect to u (central differences,
-    ``eps`` in m or rad and m/s or rad/s).
+    """Return the suspension Jacobians ``G`` and ``H`` at ``state``.
+
+    ``G`` (ns, 3, n) of the deflections with respect to q and ``H`` (ns, 3, n) of the
+    deflection rates with respect to u (central differences, ``eps`` in m or rad and m/s or
+    rad/s).
 
     The element forces are ``K d + C v`` per axis, so the suspension's stiffness matrix is
     ``sum_kj K_kj G_kj G_kj^T`` and its damping matrix ``sum_kj C_kj H_kj H_kj^T``.
@@ -112,8 +114,10 @@ def _amplification(h, Minv_K, Minv_C, order):
 
 
 class StepStability:
-    """The suspension's linearised dynamics on the freely integrated coordinates, and the
-    largest stable fixed step of the scheme on them."""
+    """The suspension's linearised dynamics on the freely integrated coordinates.
+
+    It also gives the largest stable fixed step of the scheme on them.
+    """
 
     def __init__(self, model, state):
         self.model = model
@@ -140,10 +144,12 @@ class StepStability:
         self.Minv_C = self.C / self.mass[:, None]
 
     def spectral_radius(self, h: float, order: int) -> float:
+        """Return the spectral radius of the amplification matrix of a step h (s) of ``order``."""
         A = _amplification(h, self.Minv_K, self.Minv_C, order)
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def stable(self, h: float, order: int) -> bool:
+        """Return True when a step h (s) of ``order`` amplifies none of the suspension modes."""
         # rigid-body modes (free travel) are a defective eigenvalue 1 of the amplification
         # matrix, computed only to ~sqrt(machine epsilon): 1e-6 per step is far above that and
         # far below any numerical instability (a factor 1.1 per step at the limits above)
@@ -163,8 +169,10 @@ class StepStability:
         return h_lo
 
     def fastest_element(self) -> str:
-        """The parameter behind the fastest mode (its largest share of stiffness or damping
-        per unit mass), e.g. ``suspension.lateral_damping``."""
+        """Return the parameter behind the fastest mode, e.g. ``suspension.lateral_damping``.
+
+        The element with the largest share of stiffness or damping per unit mass.
+        """
         scale = 1.0 / np.sqrt(self.mass)
         # the symmetric forms M^-1/2 K M^-1/2 and M^-1/2 C M^-1/2: their largest eigenvalues
         # are the squared frequency and the damping rate of the fastest modes
@@ -194,8 +202,10 @@ class StepStability:
 
 
 def check_fixed_step(model, state, physics_rate: float, order: int) -> None:
-    """Raise ConfigError when ``physics_rate`` is too low for the suspension's fastest modes
-    (see the module docstring), naming the element and the rate that would work."""
+    """Raise ConfigError when ``physics_rate`` is too low for the suspension's fastest modes.
+
+    See the module docstring; the message names the element and the rate that would work.
+    """
     stability = StepStability(model, state)
     h = 1.0 / physics_rate
     if stability.stable(SAFETY * h, order):

@@ -1,5 +1,8 @@
-"""Wheel-slide-protection control laws (ROS-free): the interface the offline runner
-(``bogie_sim wsp-test``) and the ROS example controller (``bogie_wsp_controller``) both use."""
+"""Wheel-slide-protection control laws (ROS-free).
+
+The interface the offline runner (``bogie_sim wsp-test``) and the ROS example controller
+(``bogie_wsp_controller``) both use.
+"""
 from .controller import SlipWsp, WspController
 
-__all__ = ['WspController', 'SlipWsp']
+__all__ = ['SlipWsp', 'WspController']

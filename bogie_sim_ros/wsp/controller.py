@@ -1,5 +1,7 @@
-"""Wheel-slide-protection control laws: the :class:`WspController` interface and the example
-law :class:`SlipWsp` (ROS-free, numpy only).
+"""Wheel-slide-protection control laws: the interface and the example law.
+
+The :class:`WspController` interface and the example law :class:`SlipWsp` (ROS-free, numpy
+only).
 
 The plant a WSP unit sees (issue 15): per axle a tooth-wheel speed sensor (angular velocity as
 measured, rad/s) and two valves on the brake cylinder, **hold** (inlet closed: the pressure
@@ -46,7 +48,7 @@ import math
 
 import numpy as np
 
-__all__ = ['WspController', 'SlipWsp', 'APPLY', 'HOLD', 'DUMP', 'REAPPLY']
+__all__ = ['APPLY', 'DUMP', 'HOLD', 'REAPPLY', 'SlipWsp', 'WspController']
 
 APPLY, HOLD, DUMP, REAPPLY = 'apply', 'hold', 'dump', 'reapply'
 
@@ -67,9 +69,12 @@ class WspController:
         raise NotImplementedError
 
     def step(self, time: float, sensor_angular_velocity: np.ndarray) -> np.ndarray:
-        """sensor_angular_velocity: (num_axles,) rad/s as the tooth-wheel sensors measure it.
+        """Return the valve commands for the sensor readings at ``time`` (s).
+
+        sensor_angular_velocity: (num_axles,) rad/s as the tooth-wheel sensors measure it.
         Returns (num_axles, 2) bool: column 0 = hold valve energised, column 1 = dump valve
-        energised."""
+        energised.
+        """
         raise NotImplementedError
 
 
@@ -114,8 +119,10 @@ _DEFAULTS = {
 
 
 class SlipWsp(WspController):
-    """The example WSP: reference speed from the axles, slip and deceleration criteria,
-    hold / dump / pulsed re-apply, safety timer (see the module docstring).
+    """The example WSP (see the module docstring).
+
+    Reference speed from the axles, slip and deceleration criteria, hold / dump / pulsed
+    re-apply, safety timer.
 
     Every keyword of ``_DEFAULTS`` may be given (same name, SI units); unknown names or values
     out of range raise ValueError with the reason.
@@ -153,6 +160,7 @@ class SlipWsp(WspController):
         self.wheel_radius = 0.0
 
     def reset(self, num_axles: int, wheel_radius: float) -> None:
+        """Prepare for a run of ``num_axles`` axles with wheels of ``wheel_radius`` (m)."""
         if not (isinstance(num_axles, (int, np.integer)) and num_axles >= 1):
             raise ValueError(f'SlipWsp.reset: num_axles = {num_axles!r} is not a positive '
                              'integer')
@@ -200,6 +208,7 @@ class SlipWsp(WspController):
         self.reference_speed = new
 
     def step(self, time: float, sensor_angular_velocity: np.ndarray) -> np.ndarray:
+        """Return the (num_axles, 2) hold/dump commands for the readings (rad/s) at ``time``."""
         omega = np.asarray(sensor_angular_velocity, dtype=float)
         if omega.shape != (self.num_axles,):
             raise ValueError(f'SlipWsp.step: expected {self.num_axles} angular velocities, got '

@@ -13,6 +13,19 @@ from .reference import closed_form_stopping_distance, reference_params
 from .runner import AXLE_KEYS, RUN_KEYS, run_stop
 from .scenario import WSP_TEST_PARAMETERS, Scenario, draw_conditions, load_scenario
 
-__all__ = ['load_scenario', 'Scenario', 'WSP_TEST_PARAMETERS', 'draw_conditions', 'run_stop',
-           'run_wsp_test', 'run_task', 'json_document', 'closed_form_stopping_distance',
-           'reference_params', 'ControllerError', 'WspTestError', 'RUN_KEYS', 'AXLE_KEYS']
+__all__ = [
+           'AXLE_KEYS',
+           'RUN_KEYS',
+           'WSP_TEST_PARAMETERS',
+           'ControllerError',
+           'Scenario',
+           'WspTestError',
+           'closed_form_stopping_distance',
+           'draw_conditions',
+           'json_document',
+           'load_scenario',
+           'reference_params',
+           'run_stop',
+           'run_task',
+           'run_wsp_test',
+]

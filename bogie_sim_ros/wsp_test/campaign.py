@@ -22,7 +22,7 @@ from .reference import closed_form_stopping_distance, reference_params
 from .runner import AXLE_KEYS, RUN_KEYS, check_runnable, run_stop
 from .scenario import draw_conditions
 
-__all__ = ['run_wsp_test', 'run_task', 'WspTestError', 'default_jobs']
+__all__ = ['WspTestError', 'default_jobs', 'run_task', 'run_wsp_test']
 
 
 class WspTestError(RuntimeError):
@@ -68,7 +68,7 @@ class _Progress:
         if not self.enabled:
             return
         width = 30
-        filled = int(round(width * self.done / self.total))
+        filled = round(width * self.done / self.total)   # Python ints and float: an int
         rate = self.done / max(time.monotonic() - self.t0, 1e-9) * 60.0
         self.stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total}"
                           f' runs, {self.failed} failed, {rate:.1f} runs/min ')
@@ -101,7 +101,7 @@ def _execute_local(tasks, jobs, on_result):
 
 
 def _connect_dask(address):
-    """A client of the Dask scheduler at ``address``; ConfigError (one line) if unreachable."""
+    """Return a client of the Dask scheduler at ``address``; ConfigError if unreachable."""
     try:
         from distributed import Client
     except ImportError:
@@ -256,8 +256,10 @@ def run_wsp_test(scenario, controller: str = 'builtin', runs: int | None = None,
 
 
 def json_document(result: dict) -> dict:
-    """The ``--json`` document: stable keys, SI units, no wall-clock figures (same seed and
-    version give the same document on any executor)."""
+    """Return the ``--json`` document: stable keys, SI units, no wall-clock figures.
+
+    The same seed and version give the same document on any executor.
+    """
     def clean(v):
         if isinstance(v, float) and not math.isfinite(v):
             return None

@@ -13,6 +13,7 @@ __all__ = ['add_arguments', 'run']
 
 
 def add_arguments(p):
+    """Add the ``bogie_sim wsp-test`` arguments to the sub-command parser ``p``."""
     p.add_argument('scenario', help='WSP test scenario: parameter file with a wsp_test section '
                    '(config/wsp_*.yaml)')
     p.add_argument('--controller', default='builtin', metavar='builtin|none|MODULE:CLASS',
@@ -40,7 +41,7 @@ def _parse_set(items):
 
     sim_items, out = [], {}
     for item in items or []:
-        name, sep, text = item.partition('=')
+        name, _, text = item.partition('=')
         if not name.strip().startswith('wsp_test.'):
             sim_items.append(item)
             continue
@@ -82,7 +83,7 @@ def _summary_lines(result):
 
 
 def run(args):
-    """The sub-command's action (``args`` from :func:`add_arguments`)."""
+    """Run the sub-command (``args`` from :func:`add_arguments`)."""
     from .campaign import run_wsp_test
     from .report import (
         check_output_dir,

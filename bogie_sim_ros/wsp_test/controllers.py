@@ -17,16 +17,24 @@ import numpy as np
 
 from ..physics.errors import ConfigError
 
-__all__ = ['BUILTIN', 'NONE', 'ControllerError', 'check_controller_spec', 'make_controller',
-           'checked_valves']
+__all__ = [
+    'BUILTIN',
+    'NONE',
+    'ControllerError',
+    'check_controller_spec',
+    'checked_valves',
+    'make_controller',
+]
 
 BUILTIN = 'builtin'
 NONE = 'none'
 
 
 class ControllerError(RuntimeError):
-    """The controller under test misbehaved during a run (raised, or returned a bad value):
-    that run fails with this message, a campaign goes on."""
+    """The controller under test misbehaved during a run (raised, or returned a bad value).
+
+    That run fails with this message, a campaign goes on.
+    """
 
 
 def _load_class(spec: str):
@@ -67,7 +75,7 @@ def check_controller_spec(spec: str) -> None:
 
 
 def make_controller(spec: str, num_axles: int, wheel_radius: float, dt: float):
-    """A fresh, reset controller for one run (None for ``none``); checks its period.
+    """Return a fresh, reset controller for one run (None for ``none``); check its period.
 
     Raises ControllerError if the constructor or ``reset`` raises or the period is not a
     whole positive number of physics steps ``dt``.
@@ -90,7 +98,7 @@ def make_controller(spec: str, num_axles: int, wheel_radius: float, dt: float):
 
 
 def checked_valves(spec: str, valves, num_axles: int) -> np.ndarray:
-    """The controller's return value as a (num_axles, 2) bool array, or ControllerError."""
+    """Return the controller's return value as a (num_axles, 2) bool array, or ControllerError."""
     try:
         arr = np.asarray(valves)
     except Exception as exc:  # noqa: BLE001

@@ -7,8 +7,14 @@ import numpy as np
 
 from ..physics.constants import GRAVITY
 
-__all__ = ['time_above', 'longest_interval', 'mean_deceleration', 'adhesion_utilisation',
-           'distance_weighted_mean', 'extension_percent']
+__all__ = [
+    'adhesion_utilisation',
+    'distance_weighted_mean',
+    'extension_percent',
+    'longest_interval',
+    'mean_deceleration',
+    'time_above',
+]
 
 
 def time_above(mask, tick: float) -> float:
@@ -27,14 +33,18 @@ def longest_interval(mask, tick: float) -> float:
 
 
 def mean_deceleration(initial_speed: float, final_speed: float, stopping_time: float) -> float:
-    """Mean deceleration over the stop, (V0 - V_end) / t_stop, m/s^2 (from the demand on,
-    as EN 15595 measures the stop)."""
+    """Return the mean deceleration over the stop, (V0 - V_end) / t_stop, m/s^2.
+
+    From the demand on, as EN 15595 measures the stop.
+    """
     return (initial_speed - final_speed) / stopping_time
 
 
 def distance_weighted_mean(values, speed, tick: float) -> float:
-    """Mean of ``values`` (one per sample) along the track: weighted by the distance travelled
-    in each tick, speed * tick."""
+    """Return the mean of ``values`` (one per sample) along the track.
+
+    Weighted by the distance travelled in each tick, speed * tick.
+    """
     w = np.maximum(np.asarray(speed, dtype=float), 0.0) * tick
     return float(np.sum(np.asarray(values, dtype=float) * w) / np.sum(w))
 

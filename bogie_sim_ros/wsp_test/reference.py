@@ -25,8 +25,12 @@ import math
 
 from ..physics.constants import GRAVITY
 
-__all__ = ['vehicle_mass', 'equivalent_mass', 'closed_form_stopping_distance',
-           'reference_params']
+__all__ = [
+    'closed_form_stopping_distance',
+    'equivalent_mass',
+    'reference_params',
+    'vehicle_mass',
+]
 
 
 def vehicle_mass(params: dict) -> float:
@@ -118,8 +122,11 @@ def closed_form_stopping_distance(params: dict, block: dict, num_axles: int) -> 
 
 
 def reference_params(params: dict, block: dict) -> dict:
-    """The scenario's simulator parameters for the reference stop: dry rail everywhere (the
-    reference friction coefficient, no adhesion zones, no friction schedule)."""
+    """Return the scenario's simulator parameters for the reference stop.
+
+    Dry rail everywhere: the reference friction coefficient, no adhesion zones, no friction
+    schedule.
+    """
     from ..physics.params import PARAMETERS
 
     ref = dict(params)

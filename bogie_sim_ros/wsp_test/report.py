@@ -12,8 +12,13 @@ import numpy as np
 from ..physics.errors import ConfigError
 from .campaign import json_document
 
-__all__ = ['write_report', 'write_json', 'mark_in_progress', 'clear_in_progress',
-           'check_output_dir']
+__all__ = [
+    'check_output_dir',
+    'clear_in_progress',
+    'mark_in_progress',
+    'write_json',
+    'write_report',
+]
 
 
 def _atomic_write(path, text):
@@ -37,6 +42,7 @@ def check_output_dir(directory):
 
 
 def mark_in_progress(directory, scenario_path):
+    """Write an IN PROGRESS note as the directory's report.md until the report replaces it."""
     _atomic_write(os.path.join(directory, 'report.md'),
                   f'# WSP test of {os.path.basename(scenario_path)}: IN PROGRESS\n\nThe test '
                   'has not finished; this file is replaced by the report when it does.\n')
@@ -51,12 +57,16 @@ def clear_in_progress(directory):
 
 
 def write_json(path, result):
+    """Write the ``--json`` document of ``result`` to ``path`` (atomically)."""
     doc = json_document(result)
     _atomic_write(path, json.dumps(doc, indent=2, sort_keys=False, allow_nan=False) + '\n')
 
 
+_NO_VALUE = '\N{EN DASH}'   # a table cell without a value
+
+
 def _fmt(v, fmt='.2f'):
-    return '–' if v is None else format(v, fmt)
+    return _NO_VALUE if v is None else format(v, fmt)
 
 
 def _plot_run(path, run, reference, title):
@@ -81,7 +91,7 @@ def _plot_run(path, run, reference, title):
     ax = axes[1]
     for i in range(nw):
         ax.plot(t, tr['slip'][i], lw=1, label=f'axle {i}')
-    ax.set_ylabel('slip (V − ω r0)/V')
+    ax.set_ylabel('slip (V \N{MINUS SIGN} ω r0)/V')
     ax.set_xlabel('time after the demand [s]')
     ax.set_ylim(-0.05, 1.05)
     ax = axes[2]
@@ -183,8 +193,8 @@ def write_report(directory, result):
         cond = ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
                          for k, v in (r.get('conditions') or {}).items()) or 'scenario'
         if r['failed']:
-            lines.append(f"| {r['index']} | {cond} | – | – | – | – | – | – | – | – | "
-                         f"FAILED: {r['error']} |")
+            lines.append(f"| {r['index']} | {cond} | " + f'{_NO_VALUE} | ' * 8
+                         + f"FAILED: {r['error']} |")
             continue
         axles = r['axles']
         air_run = (None if any(a['air_used'] is None for a in axles)

@@ -15,7 +15,7 @@ from ..physics.errors import ConfigError, SimulationError
 from . import metrics
 from .controllers import NONE, ControllerError, checked_valves, make_controller
 
-__all__ = ['run_stop', 'AXLE_KEYS', 'RUN_KEYS']
+__all__ = ['AXLE_KEYS', 'RUN_KEYS', 'run_stop']
 
 #: JSON keys of a run and of each of its axles (stable: scripts rely on them).
 RUN_KEYS = ('stopping_distance', 'stopping_time', 'reference_stopping_distance',
@@ -101,7 +101,7 @@ def run_stop(params: dict, block: dict, controller_spec: str = NONE, conditions=
     except ControllerError as exc:
         return _failed(str(exc), conditions)
     tick = controller.period if controller is not None else block['sample_period']
-    n_tick = max(1, int(round(tick / dt)))
+    n_tick = max(1, round(float(tick / dt)))   # float(): a numpy scalar's round() may not be int
     tick = n_tick * dt
     trace = _Trace(nw)
     v_stop, max_time, ramp = block['stop.speed'], block['stop.max_time'], block['brake.ramp_time']
@@ -183,8 +183,10 @@ def run_stop(params: dict, block: dict, controller_spec: str = NONE, conditions=
 
 
 def check_runnable(scenario, controller_spec: str) -> None:
-    """ConfigError if the scenario's model cannot take this controller (valves need the
-    pneumatic actuator)."""
+    """Raise ConfigError if the scenario's model cannot take this controller.
+
+    Valves need the pneumatic actuator.
+    """
     from ..physics.params import resolve_params
 
     actuator = resolve_params(scenario.params).get('brake.actuator', 'torque')

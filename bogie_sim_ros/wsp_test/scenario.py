@@ -38,8 +38,15 @@ from typing import Any
 from ..physics.errors import ConfigError
 from ..physics.params import PARAMETERS, ParamSpec, read_params_sections, validate_value
 
-__all__ = ['WSP_TEST_SECTION', 'WSP_TEST_PARAMETERS', 'Scenario', 'load_scenario',
-           'validate_block_value', 'draw_conditions', 'RAILS']
+__all__ = [
+    'RAILS',
+    'WSP_TEST_PARAMETERS',
+    'WSP_TEST_SECTION',
+    'Scenario',
+    'draw_conditions',
+    'load_scenario',
+    'validate_block_value',
+]
 
 WSP_TEST_SECTION = 'wsp_test'
 RAILS = ('both', 'left', 'right')
@@ -168,6 +175,7 @@ class Scenario:
 
     @property
     def is_campaign_capable(self) -> bool:
+        """True when the block gives friction coefficient ranges to draw campaign runs from."""
         return bool(self.block['campaign.friction_coefficient'])
 
 
@@ -182,8 +190,10 @@ def _split_overrides(overrides):
 
 
 def load_scenario(path: str, overrides: dict | None = None) -> Scenario:
-    """Read and check a scenario file; ``overrides``: ``{name: value}`` of ``--set``
-    (simulator names, or ``wsp_test.<name>`` for the block; values already parsed).
+    """Read and check a scenario file.
+
+    ``overrides``: ``{name: value}`` of ``--set`` (simulator names, or ``wsp_test.<name>``
+    for the block; values already parsed).
 
     Raises ConfigError (one line naming the file or option) for every problem: missing stop
     criterion, no or two kinds of brake demand, a demand list longer than the axles, a
@@ -269,7 +279,7 @@ def load_scenario(path: str, overrides: dict | None = None) -> Scenario:
 
 
 def _num_axles(resolved: dict) -> int:
-    """Number of wheelsets of the model chosen (read from the model, not guessed)."""
+    """Return the number of wheelsets of the model chosen (read from the model, not guessed)."""
     from ..physics import model as mdl
 
     counts = getattr(mdl, 'MODEL_WHEELSETS', None)
@@ -279,7 +289,7 @@ def _num_axles(resolved: dict) -> int:
 
 
 def draw_conditions(block: dict, seed: int, run_index: int) -> dict:
-    """The adhesion condition of run ``run_index`` of a campaign, drawn from the block's ranges.
+    """Draw the adhesion condition of run ``run_index`` of a campaign from the block's ranges.
 
     The generator is seeded from (seed, run index) alone (numpy SeedSequence), never from
     process state: the same seed gives the same draws on any number of processes or hosts.
