@@ -199,7 +199,7 @@ class BagWriter:
         return self
 
     def __exit__(self, *exc):
-        """Close the bag (its summary and index) on leaving the ``with`` block."""
+        """Close the bag (:meth:`close`) on leaving the ``with`` block."""
         self.close()
 
 

@@ -469,12 +469,12 @@ def case_fig09(physics_rate=1000.0):
 
 
 def case_fig09_s1002():
-    """Fig. 9's brake on S1002 / UIC60 1:40: the post-lock period with a stiff k_g.
+    """Fig. 9's brake on S1002 / UIC60 1:40: the post-lock period with a stiff k_g (info row).
 
-    The gravitational stiffness is stiff there (the contact jump near the centre): the frame
+    The gravitational stiffness k_g is high there (the contact jump near the centre): the frame
     swings on the lateral springs over a wheelset held by k_g. The envelope is then damped by
     the suspension's lateral dampers as well as by friction, so the sqrt(V) closed form does not
-    apply (info row).
+    apply.
     """
     sim = Simulation.from_params_file(config_path('paper_fig09.yaml'),
                                       overrides={'wheel_profile': 'S1002'})
