@@ -152,13 +152,14 @@ def _damage(path, how):
         raise ValueError(how)
 
 
+@pytest.mark.parametrize('mapped', [(), ('a',)], ids=['read', 'mapped'])
 @pytest.mark.parametrize('how', ['empty', 'truncated', 'bit-flipped'])
-def test_damaged_entry_is_reported_removed_and_absent(tmp_path, caplog, how):
+def test_damaged_entry_is_reported_removed_and_absent(tmp_path, caplog, how, mapped):
     path = tmp_path / 'entry.npz'
     assert cache.save_arrays(path, a=np.arange(4000.0), b=np.zeros((3, 2)))
     _damage(path, how)
     with caplog.at_level(logging.WARNING, logger='bogie_sim_ros.cache'):
-        assert cache.load_arrays(path, {'a': (4000,), 'b': (3, 2)}) is None
+        assert cache.load_arrays(path, {'a': (4000,), 'b': (3, 2)}, mapped=mapped) is None
     assert len(caplog.records) == 1 and str(path) in caplog.records[0].getMessage()
     assert '\n' not in caplog.records[0].getMessage()
     assert not path.exists()
@@ -174,6 +175,34 @@ def test_mismatched_entries_are_refused(tmp_path, caplog):
     cache.save_arrays(path, a=np.arange(10.0))
     assert cache.load_arrays(path, {'a': (10,), 'b': ()}) is None, 'array missing'
     assert len(caplog.records) == 3
+
+
+def _is_mapped(a):
+    """Whether ``a`` is a view of a memory map (the chain of bases ends in an mmap)."""
+    import mmap
+    while isinstance(a, np.ndarray):
+        a = a.base
+    return isinstance(a.obj if isinstance(a, memoryview) else a, mmap.mmap)
+
+
+def test_mapped_array_is_the_file_and_survives_a_rebuild(tmp_path):
+    """A mapped array reads the entry's bytes, and survives a rewrite of the entry.
+
+    The rewrite is save_arrays by another process: a new file renamed over the old one, which
+    leaves the mapping on the old file intact.
+    """
+    path = tmp_path / 'entry.npz'
+    old, new = np.linspace(0.0, 1.0, 50_000), np.linspace(2.0, 3.0, 50_000)
+    assert cache.save_arrays(path, meta=np.arange(6.0), data=old)
+    entry = cache.load_arrays(path, {'meta': (6,), 'data': (50_000,)}, mapped=('data',))
+    assert _is_mapped(entry['data']) and not _is_mapped(entry['meta'])
+    assert type(entry['data']) is np.ndarray, 'numba must see a plain ndarray'
+    assert entry['data'].flags.writeable, 'writable: the signature the kernels compiled for'
+    assert np.array_equal(entry['data'], old)
+    assert cache.save_arrays(path, meta=np.arange(6.0), data=new)   # the concurrent writer
+    assert np.array_equal(entry['data'], old)
+    again = cache.load_arrays(path, {'meta': (6,), 'data': (50_000,)}, mapped=('data',))
+    assert np.array_equal(again['data'], new)
 
 
 @pytest.fixture(scope='module')
@@ -192,11 +221,46 @@ def fig09_cache(tmp_path_factory):
         shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv('XDG_CACHE_HOME', str(root))
+        # the table as built, in memory (the entry is written, but a save reported as failed
+        # makes build_model_table return its own arrays instead of mapping the entry): the
+        # tests below damage the entry in place, which a mapping of it would not survive
+        real_save = model_table.save_arrays
+        mp.setattr(model_table, 'save_arrays', lambda *a, **k: real_save(*a, **k) and False)
         meta, data, _ = model_table.build_model_table(params)
         grid = (0.015, 301, 0.080, DEFAULT_N_YAW)
         path = Path(cache.cache_root()) / f'model_table_{model_table._cache_key(params, grid)}.npz'
     assert path.is_file()
     return root, path, params, meta, data
+
+
+def test_loaded_model_table_gives_the_lookups_of_the_built_one(fig09_cache, monkeypatch):
+    """The cached S1002 table, memory-mapped, is the built one.
+
+    The same bytes, and the look-up kernel gives bit-identical values at points spread over the
+    grid (no tolerance: the same arithmetic on the same numbers).
+    """
+    from bogie_sim_ros.physics import contact_geometry as cg
+    from bogie_sim_ros.physics import model_table
+
+    root, _, params, meta, data = fig09_cache
+    monkeypatch.setenv('XDG_CACHE_HOME', str(root))
+    meta2, data2, geometry = model_table.build_model_table(params)
+    assert geometry is None, 'loaded from the cache'
+    assert _is_mapped(data2) and not _is_mapped(data)
+    assert np.array_equal(meta2, meta) and np.array_equal(data2, data)
+    rng = np.random.default_rng(17)
+    y0, dy, n_y, yaw0, dyaw, n_yaw = meta
+    points = np.column_stack([rng.uniform(y0, -y0, 200), rng.uniform(yaw0, -yaw0, 200)])
+    for y, yaw in np.vstack([points, [[0.0, 0.0], [-y0, -yaw0], [2 * y0, 0.0]]]):
+        out = []
+        for table in (data, data2):
+            values, dz, droll = np.empty(model_table.N_MODEL_FIELDS), np.empty(5), np.empty(5)
+            flag = cg.table_lookup_kernel(y, yaw, y0, dy, int(n_y), yaw0, dyaw, int(n_yaw),
+                                          table, values, dz, droll)
+            out.append((flag, values, dz, droll))
+        assert out[0][0] == out[1][0]
+        for built, loaded in zip(out[0][1:], out[1][1:], strict=True):
+            np.testing.assert_array_equal(loaded, built)
 
 
 def _short_entry(path, meta, data, checksum):

@@ -29,9 +29,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 import hashlib
 import logging
+import math
+import mmap
 import os
 from pathlib import Path
 import re
+import struct
+import zipfile
 
 import numpy as np
 
@@ -176,21 +180,30 @@ def tree_digest(folder: str | os.PathLike, suffixes: tuple[str, ...] = ('.py',))
 
 
 # ---------------------------------------------------------------------------------- entries
+def _checksum_update(h, name: str, dtype: np.dtype, shape: tuple, chunks: Iterable) -> None:
+    h.update(f'{name}\0{dtype.str}\0{shape}\0'.encode())
+    for chunk in chunks:
+        h.update(chunk)
+
+
 def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
     h = hashlib.sha256()
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
-        h.update(f'{name}\0{a.dtype.str}\0{a.shape}\0'.encode())
-        h.update(a.tobytes())
+        # the array's own buffer (no tobytes() copy: a model table is ~85 MB)
+        _checksum_update(h, name, a.dtype, a.shape, [a.reshape(-1).view(np.uint8)])
     return h.hexdigest()
 
 
 def save_arrays(path: str | os.PathLike, **arrays: np.ndarray) -> bool:
     """Write ``arrays`` to the npz ``path`` with the format version and their checksum.
 
-    Atomic (a temporary file renamed into place): a concurrent reader sees the old entry or the
-    new one, never half of one. Returns False if the folder is not writable (a read-only cache
-    only makes the next start slower).
+    Uncompressed (``np.savez``: every array is a stored ``.npy`` member, which
+    :func:`load_arrays` can memory-map). Atomic (a temporary file renamed into place): a
+    concurrent reader sees the old entry or the new one, never half of one, and a process that
+    has mapped the old entry keeps reading the old file (the rename never writes into it).
+    Returns False if the folder is not writable (a read-only cache only makes the next start
+    slower).
     """
     path = os.fspath(path)
     arrays = {k: np.asarray(v) for k, v in arrays.items()}
@@ -203,6 +216,10 @@ def save_arrays(path: str | os.PathLike, **arrays: np.ndarray) -> bool:
         os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
         np.savez(tmp, _format=np.int64(FORMAT_VERSION),
                  _checksum=np.array(_checksum(arrays)), **arrays)
+        # on disk before the rename: a crash leaves the old entry or the whole new one, and
+        # clean pages can be dropped from the page cache by a reader that maps the entry
+        with open(tmp, 'rb') as written:
+            os.fsync(written.fileno())
         os.replace(tmp, path)
         return True
     except OSError:
@@ -213,14 +230,111 @@ def save_arrays(path: str | os.PathLike, **arrays: np.ndarray) -> bool:
         return False
 
 
-def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]]
-                ) -> dict[str, np.ndarray] | None:
+_CHUNK = 1 << 20   # bytes read at a time while checksumming a mapped array
+
+
+def _member_array_offset(f, info: zipfile.ZipInfo) -> tuple[int, np.dtype, tuple, bool]:
+    """Return the file offset of the array data of the stored ``.npy`` member ``info``.
+
+    Also its dtype, shape and Fortran order. Zip local file header (PKWARE APPNOTE.TXT 4.3.7):
+    30 bytes, then the name and the extra field; then the .npy header (numpy.lib.format).
+    """
+    if info.compress_type != zipfile.ZIP_STORED:
+        raise ValueError(f'member {info.filename} is compressed')
+    f.seek(info.header_offset)
+    header = f.read(30)
+    if len(header) != 30 or header[:4] != b'PK\x03\x04':
+        raise ValueError(f'member {info.filename}: bad local header')
+    name_len, extra_len = struct.unpack('<HH', header[26:30])
+    f.seek(info.header_offset + 30 + name_len + extra_len)
+    version = np.lib.format.read_magic(f)
+    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                   else np.lib.format.read_array_header_2_0)
+    shape, fortran, dtype = read_header(f)
+    return f.tell(), dtype, shape, fortran
+
+
+def _file_chunks(f, nbytes: int, name: str):
+    """Yield the next ``nbytes`` bytes of ``f`` in chunks; ValueError if the file ends first."""
+    while nbytes > 0:
+        chunk = f.read(min(nbytes, _CHUNK))
+        if not chunk:
+            raise ValueError(f'array {name!r} is truncated')
+        nbytes -= len(chunk)
+        yield chunk
+
+
+def _open_entry(path: str, random_access: bool):
+    """Open ``path`` for reading; with ``random_access``, drop its cached pages, read-ahead off.
+
+    Dropped: those no process maps (:func:`_read_entry` says why).
+    """
+    f = open(path, 'rb')
+    if random_access and hasattr(os, 'posix_fadvise'):
+        os.posix_fadvise(f.fileno(), 0, 0, os.POSIX_FADV_DONTNEED)
+        os.posix_fadvise(f.fileno(), 0, 0, os.POSIX_FADV_RANDOM)
+    return f
+
+
+def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray], str]:
+    """Arrays of the entry (those named in ``mapped`` memory-mapped) and their checksum.
+
+    A mapped array is checksummed by reading the file, not through its mapping, so that the
+    process's resident set holds only the pages the simulation touches later (``ps -o rss``
+    counts a mapped page once touched). Two kernel behaviours would otherwise map far more:
+    a file read sequentially sits in the page cache as large folios (up to MBs), and a fault
+    on a mapped page maps its whole folio (the S1002 table, whose look-up touches 4 nodes in
+    each of 65 fields spread over 85 MB, was then 73 MB resident after one look-up). So the
+    file's unmapped cached pages are dropped first (POSIX_FADV_DONTNEED) and read back without
+    read-ahead (POSIX_FADV_RANDOM: small folios), and the mapping is MADV_RANDOM: a fault
+    maps the 64 KB fault-around window (7 MB after 119 touches one field apart, measured).
+    """
+    mapped = set(mapped)
+    content, h = {}, hashlib.sha256()
+    # every read through this one descriptor: another one would read ahead at full size
+    with _open_entry(path, random_access=bool(mapped)) as f, zipfile.ZipFile(f) as zf:
+        infos = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith('.npy')}
+        whole_file = None
+        for name in sorted(infos):
+            if name not in mapped or name.startswith('_'):
+                with zf.open(infos[name]) as member:
+                    content[name] = np.lib.format.read_array(member, allow_pickle=False)
+                if not name.startswith('_'):
+                    a = np.ascontiguousarray(content[name])
+                    _checksum_update(h, name, a.dtype, a.shape, [a.reshape(-1).view(np.uint8)])
+                continue
+            offset, dtype, shape, fortran = _member_array_offset(f, infos[name])
+            if dtype.hasobject or fortran:
+                raise ValueError(f'array {name!r} is not a plain C-order array')
+            count = math.prod(shape)
+            f.seek(offset)
+            _checksum_update(h, name, dtype, shape, _file_chunks(f, dtype.itemsize * count, name))
+            if whole_file is None:
+                # ACCESS_COPY (a private copy-on-write map): writable, so numba types the array
+                # as the ordinary one it compiled the kernels for; a write stays in this process
+                whole_file = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_COPY)
+                if hasattr(whole_file, 'madvise'):
+                    whole_file.madvise(mmap.MADV_RANDOM)
+            # a plain ndarray (numba sees an ndarray), whose base keeps the map open
+            content[name] = np.frombuffer(whole_file, dtype=dtype, count=count,
+                                          offset=offset).reshape(shape)
+    return content, h.hexdigest()
+
+
+def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
+                mapped: Iterable[str] = ()) -> dict[str, np.ndarray] | None:
     """Read a :func:`save_arrays` entry; None if it is absent or unusable.
 
     ``shapes`` names every array the caller will read with its expected shape (``()`` for a
     scalar); a dimension given as -1 is not checked. An entry that cannot be read, has another
     format version, a wrong checksum or an array of another shape is reported
     (:func:`report_damaged`) and removed.
+
+    The arrays named in ``mapped`` are memory-mapped from the file instead of read: only the
+    pages used count in the resident set. The file is never written in place (save_arrays
+    renames a new file over it), so a mapping stays valid while other processes rebuild the
+    entry; a file truncated in place under a mapping would raise SIGBUS on the next read of a
+    lost page.
     """
     path = os.fspath(path)
     if not os.path.exists(path):
@@ -228,9 +342,8 @@ def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]]
     try:
         # any exception while reading a cache file means a damaged file (zipfile, zlib,
         # pickle-free npy header parsing and OS errors all raise different types)
-        with np.load(path, allow_pickle=False) as z:
-            content = {k: z[k] for k in z.files}
-        reason = _check(content, shapes)
+        content, digest = _read_entry(path, mapped)
+        reason = _check(content, shapes, digest)
     except Exception as exc:  # noqa: BLE001 - whatever a damaged file raises: rebuild it
         reason = f'{type(exc).__name__}: {exc}'.splitlines()[0]
     if reason is None:
@@ -243,13 +356,16 @@ def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]]
     return None
 
 
-def _check(content: Mapping[str, np.ndarray], shapes: Mapping[str, tuple[int, ...]]
-           ) -> str | None:
-    """Why ``content`` is not a valid entry with arrays of ``shapes``, or None."""
+def _check(content: Mapping[str, np.ndarray], shapes: Mapping[str, tuple[int, ...]],
+           digest: str) -> str | None:
+    """Say why ``content`` is not a valid entry with arrays of ``shapes``, or return None.
+
+    ``digest`` is the checksum of its arrays, as read.
+    """
     if '_format' not in content or int(content['_format']) != FORMAT_VERSION:
         return f'not cache format {FORMAT_VERSION}'
     arrays = {k: v for k, v in content.items() if not k.startswith('_')}
-    if str(content.get('_checksum', '')) != _checksum(arrays):
+    if str(content.get('_checksum', '')) != digest:
         return 'checksum mismatch'
     for name, shape in shapes.items():
         if name not in arrays:

@@ -212,12 +212,8 @@ def build_model_table(params, y_max=0.015, n_y=301, yaw_max=0.080,
     """
     grid = (y_max, n_y, yaw_max, n_yaw)
     path = os.path.join(cache_root(), f'model_table_{_cache_key(params, grid)}.npz')
-    # the look-up kernel indexes data by the grid in meta, C order (fields, n_y, n_yaw, values
-    # per node): an entry of any other size would be read past its end, so load_arrays checks
-    # the shapes (values per node: contact_geometry._N_NODE, the value and its cell slopes).
-    entry = load_arrays(path, {'meta': (6,),
-                               'data': (N_MODEL_FIELDS * n_y * n_yaw * cg._N_NODE,)})
-    if entry is not None and (entry['meta'][2], entry['meta'][5]) == (n_y, n_yaw):
+    entry = _load_entry(path, n_y, n_yaw)
+    if entry is not None:
         return entry['meta'], entry['data'], None
     what = (f"wheel_profile {params['wheel_profile']!r} on rail_profile "
             f"{params['rail_profile']!r} (track_gauge {params['track_gauge']} m, "
@@ -256,5 +252,29 @@ def build_model_table(params, y_max=0.015, n_y=301, yaw_max=0.080,
                           jump_y=gtab.jump_y, jump_yaw=gtab.jump_yaw, nodes_dy=nodes_dy,
                           flange_fields=FLANGE_FIELDS)
     meta = np.array([tab.y0, tab.dy, tab.n_y, tab.yaw0, tab.dyaw, tab.n_yaw], dtype=float)
-    save_arrays(path, meta=meta, data=tab.data)  # read-only cache: only start-up is slower
+    # read-only cache: only start-up is slower
+    if save_arrays(path, meta=meta, data=tab.data):
+        # the mapped array of every later start: the built one is freed, and a build's first
+        # run has the resident set of a warm start
+        entry = _load_entry(path, n_y, n_yaw)
+        if entry is not None:
+            return entry['meta'], entry['data'], geometry
     return meta, tab.data, geometry
+
+
+def _load_entry(path, n_y, n_yaw):
+    """The cached model table at ``path`` with ``data`` memory-mapped, or None.
+
+    Memory-mapped (cache.load_arrays): the table is ~85 MB for S1002 (65 fields on 301 x 33
+    nodes), and a run touches the pages of the cells it passes through only, so they alone
+    count in the node's resident set.
+    """
+    # the look-up kernel indexes data by the grid in meta, C order (fields, n_y, n_yaw, values
+    # per node): an entry of any other size would be read past its end, so load_arrays checks
+    # the shapes (values per node: contact_geometry._N_NODE, the value and its cell slopes).
+    entry = load_arrays(path, {'meta': (6,),
+                               'data': (N_MODEL_FIELDS * n_y * n_yaw * cg._N_NODE,)},
+                        mapped=('data',))
+    if entry is not None and (entry['meta'][2], entry['meta'][5]) == (n_y, n_yaw):
+        return entry
+    return None

@@ -3,6 +3,7 @@ import argparse
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -108,6 +109,7 @@ def main(args=None) -> int:
     after main() returned. The main thread spins the executor in short slices and checks the
     flag; a signal at any time after this module is imported ends the node with status 0.
     """
+    t_start = time.monotonic()
     argv = list(sys.argv if args is None else args)
     sys.unraisablehook = _quiet_keyboard_interrupt
     stop = threading.Event()
@@ -145,8 +147,9 @@ def main(args=None) -> int:
         running['node'] = node = BogieSimNode(start_paused=opts.paused, param_sources=sources)
         running['executor'].add_node(node)
         if opts.prepare:
-            print(f'{PROG}: prepared: contact table and compiled kernels are in the cache',
-                  file=sys.stderr)
+            from ..physics.cache import cache_root
+            print(f'{PROG}: prepared in {time.monotonic() - t_start:.0f} s: contact table and '
+                  f'compiled kernels are in {cache_root()}', file=sys.stderr)
             return 0  # (the finally clause stops what was started)
         if not stop.is_set():
             node.refuse_namesake(stop)  # before anything is published
