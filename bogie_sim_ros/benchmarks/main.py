@@ -14,13 +14,16 @@ Parts (in this order), one module each:
 * :mod:`.wsp_test`: throughput of ``bogie_sim wsp-test`` stops on all cores;
 * :mod:`.ros_figures` (skipped with ``--quick`` or ``--no-node``): the ROS node in a
   subprocess at real_time_factor 1.0, observed from this process: publish jitter, overruns,
-  command latency, peak memory.
+  command latency, peak memory;
+* :mod:`.first_start` (``--cold``): the install's preparation step and the node's first message
+  from empty caches, prepared and unprepared.
 """
 import argparse
 import os
 
 from .baseline import bench_baseline
 from .common import Report, load_average
+from .first_start import bench_first_start
 from .offline import (
     bench_cold_startup,
     bench_contact,
@@ -29,7 +32,7 @@ from .offline import (
     bench_startup,
     bench_steps,
 )
-from .ros_figures import bench_node, bench_node_cold
+from .ros_figures import bench_node
 from .wsp_test import bench_wsp_test
 
 __all__ = ['build_parser', 'main']
@@ -46,7 +49,8 @@ def build_parser():
     p.add_argument('--no-loaded', action='store_true',
                    help='skip the node run with one other CPU-bound process')
     p.add_argument('--cold', action='store_true',
-                   help='also measure start-up with an empty numba cache (about 30 s)')
+                   help='also measure the first start from empty caches: the install\'s '
+                        'preparation, the node after it and without it (several minutes)')
     p.add_argument('--node-duration', type=float, default=30.0, help=argparse.SUPPRESS)
     p.add_argument('--node-prefix', default='', metavar='CMD',
                    help='run the node under CMD, e.g. "chrt -f 10" or "taskset -c 1"')
@@ -79,7 +83,7 @@ def main(argv=None):
         prefix = tuple(args.node_prefix.split())
         params = tuple(args.node_param)
         if args.cold:
-            bench_node_cold(rep, params)
+            bench_first_start(rep, params)
         bench_node(rep, args.node_duration, prefix, flood=True, params=params)
         if not args.no_loaded:
             bench_node(rep, args.node_duration, prefix, loaded=True, params=params)
