@@ -5,6 +5,7 @@ discovery to this machine, so test runs never see other developers' nodes (nor e
 Nodes run as ``python -m ...`` subprocesses; :class:`NodeProcess` kills them on teardown.
 Synchronisation is by waiting on conditions (:meth:`RosClient.wait_for`), never by sleeping.
 """
+import contextlib
 import os
 from pathlib import Path
 import random
@@ -22,6 +23,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
 
+#: s a node may take to show its topics: a first start on an empty cache builds the contact
+#: tables and compiles the kernels (measured 38.5 s on the 2-core machine, issue 17; 3x margin
+#: for a busy machine).
+NODE_START_TIMEOUT = 120.0
+
 # Reliable, deep enough that a test reading a burst of lock-step messages loses none.
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
@@ -34,7 +40,7 @@ _used_domains = set()
 
 
 def pick_domain_id() -> int:
-    """A random DDS domain in 100-200 not yet used by this test session."""
+    """Return a random DDS domain in 100-200 not yet used by this test session."""
     while True:
         domain = random.randint(100, 200)
         if domain not in _used_domains:
@@ -74,10 +80,12 @@ class NodeProcess:
         self.returncode = None
 
     def output(self) -> str:
+        """Return everything the node has written to stdout and stderr so far."""
         with open(self._log.name, encoding='utf-8', errors='replace') as f:
             return f.read()
 
     def alive(self) -> bool:
+        """Return whether the node process is still running."""
         return self.proc.poll() is None
 
     def stop(self, sig=signal.SIGINT, timeout: float = 10.0) -> int:
@@ -93,6 +101,7 @@ class NodeProcess:
         return self.returncode
 
     def close(self) -> None:
+        """Stop the node and delete its output file."""
         self.stop()
         self._log.close()
         try:
@@ -101,9 +110,11 @@ class NodeProcess:
             pass
 
     def __enter__(self):
+        """Return the running node process."""
         return self
 
     def __exit__(self, *exc):
+        """Stop the node and delete its output file."""
         self.close()
 
 
@@ -125,6 +136,7 @@ class RosClient:
         self._publishers = {}
 
     def close(self) -> None:
+        """Shut down the executor, the node and the private context."""
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -156,8 +168,11 @@ class RosClient:
         return received
 
     def publisher(self, msg_type, topic: str, qos=RELIABLE_QOS):
-        """A publisher, reused per (topic, QoS): a new one would have to be discovered by the
-        node again before its first (best-effort) message gets through."""
+        """Return a publisher, reused per (topic, QoS).
+
+        A new one would have to be discovered by the node again before its first (best-effort)
+        message gets through.
+        """
         key = (msg_type, topic, qos.reliability)
         if key not in self._publishers:
             self._publishers[key] = self.node.create_publisher(msg_type, topic, qos)
@@ -182,13 +197,16 @@ class RosClient:
                 raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
 
     def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 20.0) -> None:
+        """Wait until ``publisher`` has at least ``count`` matched subscriptions."""
         self.wait_for(lambda: publisher.get_subscription_count() >= count, timeout,
                       f'a subscriber of {publisher.topic_name}')
 
     def topic_types(self) -> dict:
+        """Return the graph's topics and their types, as seen by this node."""
         return dict(self.node.get_topic_names_and_types())
 
-    def wait_for_topics(self, topics, timeout: float = 60.0) -> None:
+    def wait_for_topics(self, topics, timeout: float = NODE_START_TIMEOUT) -> None:
+        """Wait until every topic of ``topics`` is in the graph."""
         self.wait_for(lambda: all(t in self.topic_types() for t in topics), timeout,
                       f'topics {sorted(topics)}')
 
@@ -231,3 +249,22 @@ def wait_process_exit(proc: NodeProcess, timeout: float = 60.0) -> int:
         return proc.proc.wait(timeout)
     except subprocess.TimeoutExpired as exc:
         raise AssertionError(f'{proc.cmd} did not exit within {timeout:g} s') from exc
+
+
+@contextlib.contextmanager
+def started_client(domain: int, topics, *procs):
+    """Yield a :class:`RosClient` that has waited for ``topics`` (the nodes ``procs`` started).
+
+    On a timeout the nodes' output is printed and the AssertionError raised. Closed on exit.
+    """
+    client = RosClient(domain)
+    try:
+        try:
+            client.wait_for_topics(topics)
+        except AssertionError:
+            for proc in procs:
+                print(proc.output()[-3000:])
+            raise
+        yield client
+    finally:
+        client.close()

@@ -27,7 +27,7 @@ import threading
 import time
 
 from .common import REPO, load_average
-from .ros_figures import _NodeClient, _vm_hwm_mb
+from .ros_figures import _NodeClient, _stop_node, _vm_hwm_mb
 
 __all__ = ['bench_first_start']
 
@@ -122,13 +122,7 @@ def _first_message(rep, kind, cache, domain, params):
     finally:
         if client is not None:
             client.close()
-        if proc.poll() is None:
-            proc.send_signal(2)
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        _stop_node(proc)
         console.join()
     _report_console(rep, name, console, t_end)
 

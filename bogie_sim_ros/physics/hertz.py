@@ -29,11 +29,19 @@ for the eccentricity is done once per contact-table node (:func:`hertz_coefficie
 import math
 
 from ._jit import njit
+from .constants import POISSON, YOUNG_MODULUS
 
 __all__ = [
-    'contact_modulus', 'hertz_semi_axes', 'hertz_coefficients', 'hertz_stiffness',
-    'hertz_normal_force', 'hertz_penetration', 'hertz_max_pressure',
-    'semi_axes_from_coefficients', 'hertz_force_from_stiffness', 'hertz_force_and_slope',
+    'contact_modulus',
+    'hertz_coefficients',
+    'hertz_force_and_slope',
+    'hertz_force_from_stiffness',
+    'hertz_max_pressure',
+    'hertz_normal_force',
+    'hertz_penetration',
+    'hertz_semi_axes',
+    'hertz_stiffness',
+    'semi_axes_from_coefficients',
 ]
 
 # Below this eccentricity m = e^2 the differences K - E and E/(1-m) - K lose digits to
@@ -43,7 +51,7 @@ _SERIES_M = 1e-3
 _Q_MIN = 1e-6
 
 
-def contact_modulus(young_modulus=2.1e11, poisson=0.3):
+def contact_modulus(young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Contact modulus E* of two bodies of the same material.
 
     ``1/E* = (1 - nu^2)/E + (1 - nu^2)/E = 2 (1 - nu^2) / E`` (Johnson 1985, Eq. 4.23).
@@ -121,7 +129,7 @@ def _solve(curvature_x, curvature_y, young_modulus, poisson):
     return c_minor, c_major, stiffness
 
 
-def hertz_coefficients(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_coefficients(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Load-independent semi-axis coefficients: ``a = ca N^(1/3)``, ``b = cb N^(1/3)``.
 
     Computed once per contact-table node; the step kernel is
@@ -151,7 +159,7 @@ def hertz_coefficients(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0
     return ca, cb
 
 
-def hertz_stiffness(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_stiffness(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):
     """Stiffness coefficient K_H of the Hertz law ``N = K_H delta^(3/2)``.
 
     ``delta`` is the approach (penetration) of the two bodies' far points, m; K_H is in
@@ -168,7 +176,8 @@ def hertz_stiffness(curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3)
     return _solve(curvature_x, curvature_y, young_modulus, poisson)[2]
 
 
-def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=2.1e11, poisson=0.3):
+def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                    poisson=POISSON):
     """Semi-axes of the Hertz contact ellipse, solved exactly with complete elliptic integrals.
 
     Parameters
@@ -202,9 +211,9 @@ def hertz_semi_axes(normal_force, curvature_x, curvature_y, young_modulus=2.1e11
     return ca * scale, cb * scale
 
 
-def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=2.1e11,
-                       poisson=0.3):
-    """Normal force of an elastic (e.g. flange) contact from its penetration.
+def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                       poisson=POISSON):
+    """Return the normal force of an elastic (e.g. flange) contact from its penetration.
 
     ``N = K_H delta^(3/2)`` for ``delta > 0``, else 0 (no tension).
 
@@ -224,8 +233,8 @@ def hertz_normal_force(penetration, curvature_x, curvature_y, young_modulus=2.1e
         penetration, hertz_stiffness(curvature_x, curvature_y, young_modulus, poisson))
 
 
-def hertz_penetration(normal_force, curvature_x, curvature_y, young_modulus=2.1e11,
-                      poisson=0.3):
+def hertz_penetration(normal_force, curvature_x, curvature_y, young_modulus=YOUNG_MODULUS,
+                      poisson=POISSON):
     """Approach delta produced by a normal force: the inverse of :func:`hertz_normal_force`.
 
     ``delta = (N / K_H)^(2/3)``.
