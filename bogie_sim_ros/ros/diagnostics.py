@@ -103,6 +103,7 @@ class Diagnostics:
             'publish_rate': 1.0 / (sim.dt * runner.steps_per_publish),
             'paused': runner.paused,
             'scheduling': runner.scheduling,
+            'executor_scheduling': runner.executor_scheduling,
             'command_timeout': watchdog.timeout,
             'watchdog': 'timed out' if watchdog.timed_out else 'ok',
             'numerical_health': 'ok' if fault is None else str(fault),

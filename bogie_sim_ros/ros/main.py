@@ -152,6 +152,7 @@ def main(args=None) -> int:
             node.refuse_namesake(stop)  # before anything is published
         if not stop.is_set():
             node.start()
+            node.use_realtime_executor()  # before the first spin: its workers inherit it
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
         if node.error is not None:

@@ -23,7 +23,7 @@ from .diagnostics import Diagnostics
 from .graph_watch import GraphWatch, incompatible_type_events, namesake_running
 from .parameters import check_parameters, declare_simulation_parameters
 from .plant_topics import PLANT_COMMANDS, PlantTopics
-from .runner import PhysicsRunner
+from .runner import PhysicsRunner, executor_priority, use_realtime_scheduling
 from .startup import StartupProgress
 from .vehicle_topics import VehicleTopics
 from .watchdog import Watchdog
@@ -149,6 +149,21 @@ class BogieSimNode(Node):
         self._running = True
         self.publish_state()
         self._runner.start()
+
+    def use_realtime_executor(self) -> str:
+        """Put the calling thread, the one that spins the executor, under SCHED_FIFO one below
+        the physics thread (:func:`.runner.executor_priority`: why); return what it runs with.
+
+        Call it from the spinning thread before its first spin: the executor's worker threads,
+        created by it, inherit its scheduling. Nothing is done with ``realtime_priority`` 0
+        or at ``real_time_factor`` 0, as for the physics thread.
+        """
+        runner = self._runner
+        if runner.realtime_priority <= 0 or runner.pacer.rtf <= 0.0:
+            return 'normal'
+        runner.executor_scheduling = use_realtime_scheduling(
+            executor_priority(runner.realtime_priority), self.get_logger(), warn=False)
+        return runner.executor_scheduling
 
     def stop(self) -> None:
         """Stop the physics thread and wait for it."""

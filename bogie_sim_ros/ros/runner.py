@@ -16,7 +16,8 @@ import time
 from ..physics.errors import SimulationError
 from .pacing import Pacer
 
-__all__ = ['GIL_SWITCH_INTERVAL', 'PhysicsRunner', 'use_realtime_scheduling']
+__all__ = ['GIL_SWITCH_INTERVAL', 'PhysicsRunner', 'executor_priority',
+           'use_realtime_scheduling']
 
 # s: how long a thread may hold the GIL while another waits for it (Python's default 5 ms).
 # The physics thread needs the GIL for every 1 ms step; behind executor threads busy with a
@@ -79,6 +80,7 @@ class PhysicsRunner:
         self._period_step = 0       # physics steps since the last published state
         self.realtime_priority = realtime_priority
         self.scheduling = 'normal'  # what the physics thread runs with (diagnostics)
+        self.executor_scheduling = 'normal'  # the executor's threads (set by the node)
 
     # ------------------------------------------------------------------ other threads
     def start(self) -> None:
@@ -193,7 +195,23 @@ class PhysicsRunner:
                 done.set()
 
 
-def use_realtime_scheduling(priority: int, logger) -> str:
+def executor_priority(realtime_priority: int) -> int:
+    """SCHED_FIFO priority of the executor's threads: one below the physics thread (at least 1).
+
+    Why: the executor's threads take the GIL for each service, parameter change, timer and
+    wait-set rebuild. Under normal scheduling, on a busy machine, such a thread can be
+    preempted by another process while it holds the GIL; the physics thread, woken on time
+    under SCHED_FIFO, then waits for the GIL until the fair scheduler runs the holder again
+    (measured here, a 1 ms sleep loop under SCHED_FIFO 10 with one normal-priority thread
+    taking the GIL every 5 ms, load 3.7: p99 0.6-2.2 ms late, p99.9 4-10 ms; with that thread
+    under SCHED_FIFO 5: p99 0.3-0.4 ms). A real-time holder keeps its core and hands the GIL
+    over within :data:`GIL_SWITCH_INTERVAL`. One below the physics thread, so that it never
+    delays a step; the executor sleeps in ``rcl_wait`` between callbacks.
+    """
+    return max(1, realtime_priority - 1)
+
+
+def use_realtime_scheduling(priority: int, logger, warn: bool = True) -> str:
     """Put the calling thread under SCHED_FIFO at ``priority``; return what it runs with.
 
     Why: with more runnable threads than cores, the fair scheduler wakes a sleeping thread
@@ -202,11 +220,14 @@ def use_realtime_scheduling(priority: int, logger) -> str:
     thread runs as soon as it wakes. It cannot starve the machine: it sleeps to every step's
     deadline (about 15 % of a core), and the kernel's RT throttling keeps 5 % for others.
     Without the privilege (CAP_SYS_NICE or ``rtprio`` in /etc/security/limits.conf) one
-    warning says how to grant it, and the thread keeps normal scheduling.
+    warning says how to grant it (none with ``warn`` False: the physics thread already
+    warned), and the thread keeps normal scheduling.
     """
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (AttributeError, OSError) as exc:  # no such policy here, or not permitted
+        if not warn:
+            return 'normal (SCHED_FIFO not permitted)'
         logger.warning(
             f'realtime_priority {priority}: SCHED_FIFO not permitted ({exc.strerror or exc}); '
             f'the physics thread runs with normal scheduling and may miss deadlines on a busy '
