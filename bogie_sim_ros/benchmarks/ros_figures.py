@@ -272,6 +272,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
                 diag1 = client.diag[-1][1]
             load_after = load_average()
             scheduling = diag1.get('scheduling', '?')
+            executor_scheduling = diag1.get('executor_scheduling', '?')
         if flood:
             flood_result = _flood(client, proc, env)
         if proc.poll() is not None:
@@ -313,6 +314,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
     rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
     rep.add(f'node_scheduling{suffix}', scheduling)
+    rep.add(f'node_executor_scheduling{suffix}', executor_scheduling)
     lat = [v for v in (_latency(omega, t, PROBE_THRESHOLD) for t in probes)]
     found = [v for v in lat if v is not None]
     rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')

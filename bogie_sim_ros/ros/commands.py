@@ -36,7 +36,7 @@ COMMAND_LIMITS = {
 COMMANDS = tuple(COMMAND_LIMITS)
 
 #: No event handlers with the polled subscriptions: their group never runs, so the handlers
-#: would never either; :func:`.graph_watch.incompatible_type_events` adds live ones.
+#: would never either (and live ones kept the executor busy: :mod:`.graph_watch`).
 NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 WARN_THROTTLE = 2.0             # s between repeated warnings about refused commands

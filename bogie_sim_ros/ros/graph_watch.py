@@ -2,10 +2,12 @@
 
 * A publisher of another message type on a command topic (``std_msgs/String`` on
   ``wheelset_0/brake_torque``): DDS does not match the two, so the node never sees one of its
-  messages. rclpy reports it as the subscription's ``incompatible_type`` event
-  (:func:`incompatible_type_events`); not every RMW raises it (rmw_fastrtps_cpp of Jazzy
-  accepts the handler and, tried here, never called it), so :class:`GraphWatch` also looks at
-  the publishers' types in the graph once a second.
+  messages. :class:`GraphWatch` looks at the publishers' types in the graph once a second.
+  The subscription's ``incompatible_type`` event is not used: rmw_fastrtps_cpp of Jazzy never
+  raised it (tried here), and event handlers on the polled command subscriptions kept the
+  executor in a busy loop as soon as a command publisher matched (measured here: the
+  executor's thread at 70 % of a core, holding the GIL the physics thread needs every
+  millisecond; publish jitter p99 100-120 ms instead of 0.4 ms).
 * A publisher on a command topic of a wheelset the model lacks (``wheelset_5/brake_torque`` on
   a one-wheelset model): nothing subscribes there; :class:`GraphWatch` warns once per topic.
 * A node of the same full name already running (:func:`namesake_running`): both would publish
@@ -16,13 +18,10 @@ import threading
 import time
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.event_handler import SubscriptionEventCallbacks
 
-__all__ = ['GRAPH_PERIOD', 'GraphWatch', 'incompatible_type_events', 'namesake_running',
-           'type_name']
+__all__ = ['GRAPH_PERIOD', 'GraphWatch', 'namesake_running', 'type_name']
 
 GRAPH_PERIOD = 1.0          # s wall between two looks at the graph
-WARN_THROTTLE = 10.0        # s between repeated warnings of one logger
 DISCOVERY_SETTLE = 5.0      # s after the node's creation: others' nodes are discovered
 DISCOVERY_POLL = 0.05       # s between two looks while waiting for it
 
@@ -37,31 +36,6 @@ def type_name(msg_type) -> str:
 def _wrong_type_warning(topic: str, sent: list, expected: str) -> str:
     return (f'wrong message type on {topic}: {" and ".join(sent)} published, the node expects '
             f'{expected}; those messages are not received')
-
-
-def incompatible_type_events(node, subscription, topic: str, expected: str, group):
-    """Attach ``incompatible_type`` and incompatible-QoS event handlers to a subscription.
-
-    They run in the executor, in callback group ``group``.
-
-    The command subscriptions are polled by the physics thread (their callback group is never
-    executed), so the handlers rclpy creates with them would never run: these live in a group
-    the executor serves. They are added to the subscription's own handler list, so that
-    destroying it destroys them.
-    """
-    logger = node.get_logger().get_child('graph')
-
-    def on_incompatible_type(_info) -> None:
-        sent = sorted({i.topic_type for i in node.get_publishers_info_by_topic(topic)}
-                      - {expected}) or ['another type']
-        logger.warning(_wrong_type_warning(topic, sent, expected),
-                       throttle_duration_sec=WARN_THROTTLE)
-
-    callbacks = SubscriptionEventCallbacks(incompatible_type=on_incompatible_type)
-    handlers = callbacks.create_event_handlers(group, subscription.handle, topic)
-    for handler in handlers:
-        node.add_waitable(handler)
-    subscription.event_handlers.extend(handlers)
 
 
 class GraphWatch:
@@ -93,10 +67,6 @@ class GraphWatch:
         self._warned = set()   # (topic, types) warned about, while the publisher stays
         self.group = MutuallyExclusiveCallbackGroup()
         self._timer = node.create_timer(GRAPH_PERIOD, self.check, callback_group=self.group)
-
-    def expected_type(self, topic: str):
-        """Return the type the node subscribes a command topic with (resolved name), or None."""
-        return self._expected.get(topic)
 
     def _command_index(self, topic: str):
         """Wheelset index of a command topic in the node's namespace, else None."""

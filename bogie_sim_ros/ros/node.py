@@ -20,7 +20,7 @@ from ..ros_util import plain_value, stamp_from_seconds
 from .adhesion_topics import AdhesionTopics
 from .commands import COMMANDS, CommandIntake, apply_commands
 from .diagnostics import Diagnostics
-from .graph_watch import GraphWatch, incompatible_type_events, namesake_running
+from .graph_watch import GraphWatch, namesake_running
 from .parameters import check_parameters, declare_simulation_parameters
 from .plant_topics import PLANT_COMMANDS, PlantTopics
 from .runner import PhysicsRunner, executor_priority, use_realtime_scheduling
@@ -98,13 +98,9 @@ class BogieSimNode(Node):
         self._diagnostics = Diagnostics(self, sim, self._runner, self._intake, self._watchdog,
                                         extra_values=self._plant.diagnostic_values)
 
-        # Command publishers the node cannot hear (wrong type, missing wheelset): warned.
+        # Command publishers the node cannot hear (wrong type, missing wheelset): warned. No
+        # event handlers on the polled command subscriptions (graph_watch: why).
         self._graph_watch = GraphWatch(self, n, COMMANDS + PLANT_COMMANDS)
-        for sub in self.subscriptions:
-            expected = self._graph_watch.expected_type(sub.topic_name)
-            if expected is not None:
-                incompatible_type_events(self, sub, sub.topic_name, expected,
-                                         self._graph_watch.group)
 
         # Services: serialised among themselves, each waits for the physics thread.
         services = MutuallyExclusiveCallbackGroup()
