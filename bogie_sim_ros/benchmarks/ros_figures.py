@@ -1,6 +1,7 @@
 """ROS figures: the node in a subprocess at real_time_factor 1.0, observed from this process
 (publish jitter, overruns, command latency, memory, first message)."""
 import contextlib
+from dataclasses import dataclass
 import math
 import os
 import random
@@ -125,15 +126,27 @@ class _NodeClient:
         self.thread.join(timeout=2.0)
 
 
-def _vm_hwm_mb(pid):
+def _status_mb(pid, key: str) -> float:
+    """A memory line of /proc/PID/status (``VmRSS``: now, as ``ps -o rss`` shows it;
+    ``VmHWM``: the peak), MB; NaN once the process is gone."""
     try:
         with open(f'/proc/{pid}/status', encoding='ascii') as f:
             for line in f:
-                if line.startswith('VmHWM:'):
+                if line.startswith(f'{key}:'):
                     return int(line.split()[1]) / 1024.0
     except OSError:
         pass
     return float('nan')
+
+
+def _vm_hwm_mb(pid) -> float:
+    """Peak resident set size (VmHWM), MB."""
+    return _status_mb(pid, 'VmHWM')
+
+
+def _rss_mb(pid) -> float:
+    """Resident set size now (VmRSS, what ``ps -o rss`` shows), MB."""
+    return _status_mb(pid, 'VmRSS')
 
 
 def _cpu_seconds(pid):
@@ -163,18 +176,6 @@ def _latency(omega, t_pub, threshold):
             return (t - t_pub) * 1e-6
         hist.append(w)
     return None
-
-
-def _rss_mb(pid) -> float:
-    """Resident set size now (VmRSS, what ``ps -o rss`` shows), MB."""
-    try:
-        with open(f'/proc/{pid}/status', encoding='ascii') as f:
-            for line in f:
-                if line.startswith('VmRSS:'):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float('nan')
 
 
 def _diag_int(diag: dict, key: str) -> int:
@@ -207,6 +208,156 @@ def _window(client, proc, seconds: float) -> dict:
     return {k: _diag_int(d1, k) - _diag_int(d0, k) for k in ('overruns', 'resyncs')}
 
 
+@dataclass
+class _Observation:
+    """What the observer recorded over one measurement window (times: ns, system clock)."""
+
+    odom: list              # (received, source, stamp) of wheelset_0/odom
+    omega: list             # (received, omega) of wheelset_0/angular_velocity
+    diag0: dict             # simulator diagnostics at the window's start
+    diag1: dict             # and after its end
+    probes: list            # publish times of the brake-torque probes
+    cpu: float              # node CPU, s per wall s
+    rss_warm: float         # MB, 10 s after the first message
+    rss_peak: float         # MB
+    load_after: float       # 1 min load average at the end
+
+
+def _node_environment(domain: int) -> dict:
+    """Environment of the node under test: its own ROS domain, discovery on this host only
+    (set in this process too, for the observer)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+def _node_command(prefix, params) -> list:
+    """The node at real_time_factor 1.0, 1000 Hz physics, 100 Hz publish, plus ``params``."""
+    cmd = [*prefix, sys.executable, '-m', 'bogie_sim_ros', '--ros-args',
+           '-p', 'real_time_factor:=1.0', '-p', 'publish_rate:=100.0',
+           '-p', 'physics_rate:=1000.0']
+    for p in params:
+        cmd += ['-p', p]
+    return cmd
+
+
+def _stop_node(proc) -> None:
+    """SIGINT (the node shuts down cleanly), killed if still running after 10 s."""
+    if proc.poll() is None:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _probe_commands(client, proc, t_end: float, t_first: float) -> tuple:
+    """Brake-torque probes until ``t_end`` (time.monotonic); returns (probe publish times,
+    RSS 10 s after the first message, MB)."""
+    rng = random.Random(7)
+    probes = []
+    rss_warm = float('nan')
+    time.sleep(0.2)
+    while time.monotonic() < t_end - PROBE_ON - 0.2:
+        probes.append(client.publish_brake(PROBE_TORQUE))
+        time.sleep(PROBE_ON)
+        client.publish_brake(0.0)
+        time.sleep(PROBE_OFF + rng.uniform(0.0, 0.01))
+        if math.isnan(rss_warm) and time.perf_counter() - t_first >= 10.0:
+            rss_warm = _rss_mb(proc.pid)  # as `ps` shows it 10 s after start
+    return probes, rss_warm
+
+
+def _observe(client, proc, duration: float, t_first: float) -> _Observation:
+    """Record the node's messages and diagnostics over ``duration`` s while probing it."""
+    with client.lock:
+        diag0 = client.diag[-1][1]
+        client.record = True
+    cpu0 = _cpu_seconds(proc.pid)
+    t_end = time.monotonic() + duration
+    probes, rss_warm = _probe_commands(client, proc, t_end, t_first)
+    while time.monotonic() < t_end:
+        time.sleep(0.05)
+    with client.lock:
+        client.record = False
+    cpu = (_cpu_seconds(proc.pid) - cpu0) / (duration - (t_end - time.monotonic()))
+    n_diag = len(client.diag)
+    client.wait_for(lambda: len(client.diag) > n_diag, 3.0)
+    rss_peak = _vm_hwm_mb(proc.pid)
+    with client.lock:
+        odom = list(client.odom)
+        omega = list(client.omega)
+        diag1 = client.diag[-1][1]
+    return _Observation(odom, omega, diag0, diag1, probes, cpu, rss_warm, rss_peak,
+                        load_average())
+
+
+def _report_publish(rep, obs: _Observation, duration: float, suffix: str) -> None:
+    """Publish jitter (receive and source time stamps) and lateness against the stamps."""
+    recv = np.array([o[0] for o in obs.odom], dtype=np.int64)
+    src = np.array([o[1] for o in obs.odom], dtype=np.int64)
+    stamp = np.array([o[2] for o in obs.odom], dtype=np.int64)
+    period_ms = 10.0
+    jitter = np.abs(np.diff(recv) * 1e-6 - period_ms)
+    src_jitter = np.abs(np.diff(src) * 1e-6 - period_ms)
+    lateness = (recv - stamp) * 1e-6
+    lateness -= lateness.min()
+    rep.add(f'publish_messages{suffix}', len(obs.odom))
+    rep.detail(f'publish_messages_expected{suffix}', int(round(duration * 100)))
+    rep.add(f'publish_jitter_ms_p50{suffix}', percentile(jitter, 50), 'ms')
+    rep.add(f'publish_jitter_ms_p99{suffix}', percentile(jitter, 99), 'ms')
+    rep.add(f'publish_jitter_ms_max{suffix}', float(jitter.max()), 'ms')
+    rep.add(f'publish_source_jitter_ms_p99{suffix}', percentile(src_jitter, 99), 'ms')
+    rep.add(f'publish_lateness_ms_p99{suffix}', percentile(lateness, 99), 'ms')
+    rep.add(f'publish_lateness_ms_max{suffix}', float(lateness.max()), 'ms')
+
+
+def _report_pacing(rep, obs: _Observation, duration: float, suffix: str) -> None:
+    """Overruns and resyncs the node counted in the window, its scheduling."""
+    diag0, diag1 = obs.diag0, obs.diag1
+    physics_steps = int(round(duration * 1000))
+    over = _diag_int(diag1, 'overruns') - _diag_int(diag0, 'overruns')
+    rep.add(f'overruns{suffix}', over)
+    rep.add(f'overruns_percent_of_steps{suffix}', 100.0 * over / physics_steps, '%')
+    rep.add(f'resyncs{suffix}', _diag_int(diag1, 'resyncs') - _diag_int(diag0, 'resyncs'))
+    rep.detail(f'overruns_since_start{suffix}', _diag_int(diag1, 'overruns'))
+    rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
+    rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
+    rep.add(f'node_scheduling{suffix}', diag1.get('scheduling', '?'))
+    rep.add(f'node_executor_scheduling{suffix}', diag1.get('executor_scheduling', '?'))
+
+
+def _report_commands(rep, obs: _Observation, suffix: str) -> None:
+    """Command latency of the brake-torque probes."""
+    lat = [_latency(obs.omega, t, PROBE_THRESHOLD) for t in obs.probes]
+    found = [v for v in lat if v is not None]
+    rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
+    if found:
+        rep.add(f'command_latency_ms_p50{suffix}', percentile(found, 50), 'ms')
+        rep.add(f'command_latency_ms_p99{suffix}', percentile(found, 99), 'ms')
+        rep.add(f'command_latency_ms_max{suffix}', float(max(found)), 'ms')
+    rep.detail(f'command_latency_ms{suffix}', found)
+
+
+def _report_footprint(rep, obs: _Observation, suffix: str) -> None:
+    rep.add(f'node_rss_mb{suffix}', obs.rss_warm, 'MB')
+    rep.add(f'node_peak_rss_mb{suffix}', obs.rss_peak, 'MB')
+    rep.add(f'node_cpu_percent{suffix}', 100.0 * obs.cpu, '%')
+    rep.add(f'load_average_1min_after_node{suffix}', obs.load_after)
+
+
+def _report_flood(rep, flood_result) -> None:
+    quiet, flooded, sent = flood_result
+    rep.add('command_flood_quiet_overruns', quiet['overruns'])
+    rep.add('command_flood_overruns', flooded['overruns'])
+    rep.add('command_flood_resyncs', flooded['resyncs'])
+    rep.add('command_flood_sent_per_s', sent / 5.0, '1/s')
+
+
 def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=()):
     """The node at real_time_factor 1.0, 100 Hz publish, observed for ``duration`` s.
 
@@ -216,19 +367,11 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     """
     suffix = '_loaded' if loaded else ''
     domain = random.randint(201, 230)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)
-    cmd = [*prefix, sys.executable, '-m', 'bogie_sim_ros', '--ros-args',
-           '-p', 'real_time_factor:=1.0', '-p', 'publish_rate:=100.0',
-           '-p', 'physics_rate:=1000.0']
-    for p in params:
-        cmd += ['-p', p]
+    env = _node_environment(domain)
     log = tempfile.NamedTemporaryFile(prefix='bogie_bench_node_', suffix='.log', delete=False)
     t_launch = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=str(REPO))
+    proc = subprocess.Popen(_node_command(prefix, params), stdout=log,
+                            stderr=subprocess.STDOUT, env=env, cwd=str(REPO))
     client = None
     load = _CpuLoad() if loaded else contextlib.nullcontext()
     flood_result = None
@@ -242,37 +385,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
         with load:
             time.sleep(2.0)  # settle: discovery, first-step compile/cache load, resync
             rep.add(f'load_average_1min_before_node{suffix}', load_average())
-            with client.lock:
-                diag0 = client.diag[-1][1]
-                client.record = True
-            cpu0 = _cpu_seconds(proc.pid)
-            t_end = time.monotonic() + duration
-            rng = random.Random(7)
-            probes = []
-            rss_warm = float('nan')
-            time.sleep(0.2)
-            while time.monotonic() < t_end - PROBE_ON - 0.2:
-                probes.append(client.publish_brake(PROBE_TORQUE))
-                time.sleep(PROBE_ON)
-                client.publish_brake(0.0)
-                time.sleep(PROBE_OFF + rng.uniform(0.0, 0.01))
-                if math.isnan(rss_warm) and time.perf_counter() - t_first >= 10.0:
-                    rss_warm = _rss_mb(proc.pid)  # as `ps` shows it 10 s after start
-            while time.monotonic() < t_end:
-                time.sleep(0.05)
-            with client.lock:
-                client.record = False
-            cpu = (_cpu_seconds(proc.pid) - cpu0) / (duration - (t_end - time.monotonic()))
-            n_diag = len(client.diag)
-            client.wait_for(lambda: len(client.diag) > n_diag, 3.0)
-            rss_peak = _vm_hwm_mb(proc.pid)
-            with client.lock:
-                odom = list(client.odom)
-                omega = list(client.omega)
-                diag1 = client.diag[-1][1]
-            load_after = load_average()
-            scheduling = diag1.get('scheduling', '?')
-            executor_scheduling = diag1.get('executor_scheduling', '?')
+            obs = _observe(client, proc, duration, t_first)
         if flood:
             flood_result = _flood(client, proc, env)
         if proc.poll() is not None:
@@ -280,59 +393,14 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     finally:
         if client is not None:
             client.close()
-        if proc.poll() is None:
-            proc.send_signal(2)  # SIGINT: the node shuts down cleanly
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        _stop_node(proc)
         log.close()
-
-    recv = np.array([o[0] for o in odom], dtype=np.int64)
-    src = np.array([o[1] for o in odom], dtype=np.int64)
-    stamp = np.array([o[2] for o in odom], dtype=np.int64)
-    period_ms = 10.0
-    jitter = np.abs(np.diff(recv) * 1e-6 - period_ms)
-    src_jitter = np.abs(np.diff(src) * 1e-6 - period_ms)
-    lateness = (recv - stamp) * 1e-6
-    lateness -= lateness.min()
-    physics_steps = int(round(duration * 1000))
-    rep.add(f'publish_messages{suffix}', len(odom))
-    rep.detail(f'publish_messages_expected{suffix}', int(round(duration * 100)))
-    rep.add(f'publish_jitter_ms_p50{suffix}', percentile(jitter, 50), 'ms')
-    rep.add(f'publish_jitter_ms_p99{suffix}', percentile(jitter, 99), 'ms')
-    rep.add(f'publish_jitter_ms_max{suffix}', float(jitter.max()), 'ms')
-    rep.add(f'publish_source_jitter_ms_p99{suffix}', percentile(src_jitter, 99), 'ms')
-    rep.add(f'publish_lateness_ms_p99{suffix}', percentile(lateness, 99), 'ms')
-    rep.add(f'publish_lateness_ms_max{suffix}', float(lateness.max()), 'ms')
-    over = _diag_int(diag1, 'overruns') - _diag_int(diag0, 'overruns')
-    rep.add(f'overruns{suffix}', over)
-    rep.add(f'overruns_percent_of_steps{suffix}', 100.0 * over / physics_steps, '%')
-    rep.add(f'resyncs{suffix}', _diag_int(diag1, 'resyncs') - _diag_int(diag0, 'resyncs'))
-    rep.detail(f'overruns_since_start{suffix}', _diag_int(diag1, 'overruns'))
-    rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
-    rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
-    rep.add(f'node_scheduling{suffix}', scheduling)
-    rep.add(f'node_executor_scheduling{suffix}', executor_scheduling)
-    lat = [v for v in (_latency(omega, t, PROBE_THRESHOLD) for t in probes)]
-    found = [v for v in lat if v is not None]
-    rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
-    if found:
-        rep.add(f'command_latency_ms_p50{suffix}', percentile(found, 50), 'ms')
-        rep.add(f'command_latency_ms_p99{suffix}', percentile(found, 99), 'ms')
-        rep.add(f'command_latency_ms_max{suffix}', float(max(found)), 'ms')
-    rep.detail(f'command_latency_ms{suffix}', found)
-    rep.add(f'node_rss_mb{suffix}', rss_warm, 'MB')
-    rep.add(f'node_peak_rss_mb{suffix}', rss_peak, 'MB')
-    rep.add(f'node_cpu_percent{suffix}', 100.0 * cpu, '%')
-    rep.add(f'load_average_1min_after_node{suffix}', load_after)
+    _report_publish(rep, obs, duration, suffix)
+    _report_pacing(rep, obs, duration, suffix)
+    _report_commands(rep, obs, suffix)
+    _report_footprint(rep, obs, suffix)
     if flood_result is not None:
-        quiet, flooded, sent = flood_result
-        rep.add('command_flood_quiet_overruns', quiet['overruns'])
-        rep.add('command_flood_overruns', flooded['overruns'])
-        rep.add('command_flood_resyncs', flooded['resyncs'])
-        rep.add('command_flood_sent_per_s', sent / 5.0, '1/s')
+        _report_flood(rep, flood_result)
 
 
 def _flood(client, proc, env):
@@ -389,13 +457,7 @@ def bench_node_cold(rep, params=()):
         finally:
             if client is not None:
                 client.close()
-            if proc.poll() is None:
-                proc.send_signal(2)
-                try:
-                    proc.wait(timeout=10.0)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            _stop_node(proc)
             log.close()
         with open(log.name, encoding='utf-8', errors='replace') as f:
             rep.detail('node_cold_start_log', f.read()[-4000:])
