@@ -197,6 +197,37 @@ def test_realtime_scheduling_is_applied_or_refused_with_one_warning():
         assert len(log.lines) == 1 and 'rtprio' in log.lines[0]
 
 
+def test_executor_threads_run_just_below_the_physics_thread_and_inherit_it():
+    """The executor's priority is one below the physics thread's (never below 1); asking for
+    it says nothing when refused (the physics thread already warned); a thread started by a
+    SCHED_FIFO thread runs under SCHED_FIFO too, which is how the executor's worker threads,
+    started by the spinning thread, get it."""
+    import os
+    import threading
+
+    from bogie_sim_ros.ros.runner import executor_priority, use_realtime_scheduling
+
+    assert executor_priority(10) == 9
+    assert executor_priority(1) == 1
+    log, result = _Log(), {}
+
+    def worker():
+        result['worker_policy'] = os.sched_getscheduler(0)
+
+    def body():
+        result['said'] = use_realtime_scheduling(4, log, warn=False)
+        t = threading.Thread(target=worker)
+        t.start()
+        t.join()
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    assert not log.lines
+    expected = os.SCHED_FIFO if result['said'] == 'SCHED_FIFO 4' else os.SCHED_OTHER
+    assert result['worker_policy'] == expected
+
+
 def test_startup_progress_prints_the_table_build_every_ten_percent():
     """The contact table build reports per yaw column; the console gets a line per 10 %."""
     from bogie_sim_ros.physics import progress
