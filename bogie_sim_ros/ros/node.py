@@ -34,6 +34,20 @@ __all__ = ['BogieSimNode', 'DEFAULT_NODE_NAME']
 DEFAULT_NODE_NAME = 'bogie_sim'
 
 
+class _PublishView:
+    """The simulation as the topic groups of one publish period read it: the wheelset states
+    are built once for all groups (``Simulation.wheelsets`` builds them anew at every access;
+    in the four-axle vehicle's period they were built twice, about a tenth of its publish
+    cost); everything else is the simulation's own attribute."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.wheelsets = sim.wheelsets
+
+    def __getattr__(self, name: str):
+        return getattr(self._sim, name)
+
+
 class BogieSimNode(Node):
     """ROS 2 node simulating a railway bogie under braking in real time.
 
@@ -194,8 +208,9 @@ class BogieSimNode(Node):
         """Publish every topic group's state at the current simulation time."""
         self._last_published = self._sim.time
         stamp = stamp_from_seconds(self._sim.time)
+        view = _PublishView(self._sim)
         for group in self._topic_groups:
-            group.publish(self._sim, stamp)
+            group.publish(view, stamp)
 
     # ------------------------------------------------------------------ parameters
     def _check(self, parameters):
