@@ -254,7 +254,8 @@ def _measure(client, proc, duration: float, t_first: float, rep, suffix: str) ->
         diag1 = client.diag[-1][1]
     return {'odom': odom, 'omega': omega, 'diag0': diag0, 'diag1': diag1, 'probes': probes,
             'rss_warm': rss_warm, 'rss_peak': rss_peak, 'cpu': cpu,
-            'load_after': load_average(), 'scheduling': diag1.get('scheduling', '?')}
+            'load_after': load_average(), 'scheduling': diag1.get('scheduling', '?'),
+            'executor_scheduling': diag1.get('executor_scheduling', '?')}
 
 
 def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
@@ -286,6 +287,7 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
     rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
     rep.add(f'node_scheduling{suffix}', obs['scheduling'])
+    rep.add(f'node_executor_scheduling{suffix}', obs['executor_scheduling'])
     lat = [_latency(obs['omega'], t, PROBE_THRESHOLD) for t in obs['probes']]
     found = [v for v in lat if v is not None]
     rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
