@@ -1,10 +1,13 @@
-"""The plant kernels (brake_actuator.py, speed_sensor.py) compiled and as plain Python give the
-same numbers: a pneumatic fill / hold / dump sequence and a jittered, decelerating tooth wheel,
-once here (numba) and once in a subprocess with BOGIE_SIM_DISABLE_JIT=1.
+"""The plant kernels compiled and as plain Python give the same numbers.
+
+The plant kernels (brake_actuator.py, speed_sensor.py) compiled and as plain Python give the same
+numbers: a pneumatic fill / hold / dump sequence and a jittered, decelerating tooth wheel, once
+here (numba) and once in a subprocess with BOGIE_SIM_DISABLE_JIT=1.
 
 Tolerance: bit-identical for the sensor (its arithmetic is exact-integer generator steps, a
 floor and a few divisions: the same IEEE operations in both paths) and 1e-12 relative for the
-pressures (exp from libm vs LLVM may differ in the last bit)."""
+pressures (exp from libm vs LLVM may differ in the last bit).
+"""
 import json
 import os
 from pathlib import Path
@@ -18,6 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 _SCRIPT = r'''
 import json
 import numpy as np
+from bogie_sim_ros.physics import model as mdl
 from bogie_sim_ros.physics._jit import JIT_ENABLED
 from bogie_sim_ros.physics.brake_actuator import BrakeActuators
 from bogie_sim_ros.physics.params import resolve_params
@@ -26,8 +30,10 @@ p = resolve_params({'brake.actuator': 'pneumatic', 'speed_sensor.noise': 2e-5,
                     'speed_sensor.method': 'period', 'speed_sensor.delay': 0.013})
 act = BrakeActuators(p, 2, 1e-3)
 sen = SpeedSensors(p, 2)
-u = np.array([20.0, 0, 0, 0, 0, 0, 19.0, 0, 0, 0, 0, 0])
-idx = np.array([0, 6])
+# the two wheelsets' forward speeds in the velocity vector (model layout: NQB per body)
+idx = np.array([mdl.NQB * i + mdl.IX for i in range(2)])
+u = np.zeros(2 * mdl.NQB)
+u[idx] = [20.0, 19.0]
 cmd = np.zeros(2)
 pressures, omegas, counts = [], [], []
 act.set_pressure_demand(0, 3.8e5)

@@ -63,6 +63,7 @@ from . import profiles as _prof
 from . import progress
 from ._jit import njit
 from .cache import cache_root, load_arrays, save_arrays, source_digest
+from .constants import TABLE_N_Y, TABLE_N_YAW, TABLE_Y_MAX, TABLE_YAW_MAX
 from .errors import ConfigError
 from .profiles import spline_eval
 
@@ -125,6 +126,26 @@ _TOL_PAR = 1e-10
 _MAX_ITER = 40
 _SCAN_STEP = 0.1e-3
 
+# slots of the silhouette point ``o`` that _point fills (16 floats); wheelset-centred track axes
+_PT_POINT = 0        # 3: wheel point relative to the wheelset centre, m
+_PT_GAP = 3          # e1: vertical gap wheel - rail, m (negative = penetration)
+_PT_PARALLEL = 4     # e2: normal parallelism residual n_y + h' n_z
+_PT_RADIUS = 5       # wheel radius r at S, m
+_PT_DRADIUS = 6      # dr/ds2 (profile slope, signed by side)
+_PT_DDRADIUS = 7     # d2r/ds2^2, 1/m
+_PT_RAIL_SLOPE = 8   # rail dh/dy in track axes
+_PT_RAIL_CURV = 9    # rail h'', 1/m
+_PT_RAIL_T = 10      # rail lateral coordinate t (from the gauge point), m
+_PT_RAIL_NORMAL = 11  # 3: rail unit normal (into the wheel), track axes
+_PT_WHEEL_NX = 14    # x component of the wheel normal (zero by construction: a check)
+_PT_S1 = 15          # wheel angular coordinate s1 of the silhouette point, rad
+_N_PT = 16
+
+# columns of the candidate rows that _local_minima fills
+_C_GAP = 0           # vertical gap at the minimum, m
+_C_S = 1             # profile coordinate S of the minimum, m
+_C_INTERIOR = 2      # 1.0 an interior minimum, 0.0 an end point of the scanned region
+
 
 def field_index(side: int, field: int) -> int:
     """Index into ``values`` of per-side ``field`` (an ``F_*`` below ``N_SIDE_FIELDS``)."""
@@ -144,12 +165,7 @@ def _spl(c, s0, ds, s):
 
 @njit
 def _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o):
-    """Silhouette point of wheel k at profile coordinate S; fills o[0:16].
-
-    o: 0-2 point rel. centre (track), 3 e1 (vertical gap), 4 e2 (parallelism), 5 r,
-    6 dr/ds2, 7 d2r/ds2^2, 8 rail dh/dy (track), 9 rail h'', 10 rail t, 11-13 rail normal,
-    14 wheel normal x (check), 15 s1.
-    """
+    """Silhouette point of wheel k at profile coordinate S; fills o (slots ``_PT_*``)."""
     sig = 1.0 if k == 0 else -1.0
     F, dF, ddF = _spl(wc, ws0, wds, S)
     r = gp[2] + F
@@ -179,29 +195,29 @@ def _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o):
     t = sig * (y + py) - gp[1]
     h, dh, ddh = _spl(rc, rs0, rds, t)
     dhdy = sig * dh
-    o[0] = px
-    o[1] = py
-    o[2] = pz
-    o[3] = z + pz - h
-    o[4] = wny + dhdy * wnz
-    o[5] = r
-    o[6] = rp
-    o[7] = ddF
-    o[8] = dhdy
-    o[9] = ddh
-    o[10] = t
+    o[_PT_POINT] = px
+    o[_PT_POINT + 1] = py
+    o[_PT_POINT + 2] = pz
+    o[_PT_GAP] = z + pz - h
+    o[_PT_PARALLEL] = wny + dhdy * wnz
+    o[_PT_RADIUS] = r
+    o[_PT_DRADIUS] = rp
+    o[_PT_DDRADIUS] = ddF
+    o[_PT_RAIL_SLOPE] = dhdy
+    o[_PT_RAIL_CURV] = ddh
+    o[_PT_RAIL_T] = t
     m = math.sqrt(1.0 + dhdy * dhdy)
-    o[11] = 0.0
-    o[12] = -dhdy / m
-    o[13] = 1.0 / m
-    o[14] = wnx
-    o[15] = s1
+    o[_PT_RAIL_NORMAL] = 0.0
+    o[_PT_RAIL_NORMAL + 1] = -dhdy / m
+    o[_PT_RAIL_NORMAL + 2] = 1.0 / m
+    o[_PT_WHEEL_NX] = wnx
+    o[_PT_S1] = s1
 
 
 @njit
 def _scan(k, y, z, phi, psi, s_lo, s_hi, step, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss):
     """Vertical gap along the silhouette of wheel k for S in [s_lo, s_hi]; returns count."""
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     n = int((s_hi - s_lo) / step) + 1
     if n > gaps.shape[0]:
         n = gaps.shape[0]
@@ -212,7 +228,7 @@ def _scan(k, y, z, phi, psi, s_lo, s_hi, step, wc, ws0, wds, rc, rs0, rds, gp, g
         _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
         ss[i] = S
         # off the rail profile (beyond a near-vertical flank) there is no rail below: no contact
-        gaps[i] = o[3] if (o[10] >= t_lo and o[10] <= t_hi) else 1.0
+        gaps[i] = o[_PT_GAP] if (o[_PT_RAIL_T] >= t_lo and o[_PT_RAIL_T] <= t_hi) else 1.0
     return n
 
 
@@ -279,14 +295,14 @@ def _local_minima(gaps, ss, n, cand, max_c):
         right = gaps[i + 1] if i < n - 1 else 1e9
         if gaps[i] <= left and gaps[i] < right and gaps[i] < 0.5:
             if m < max_c:
-                cand[m, 0] = gaps[i]
-                cand[m, 1] = ss[i]
-                cand[m, 2] = 1.0 if (i > 0 and i < n - 1) else 0.0
+                cand[m, _C_GAP] = gaps[i]
+                cand[m, _C_S] = ss[i]
+                cand[m, _C_INTERIOR] = 1.0 if (i > 0 and i < n - 1) else 0.0
                 m += 1
     # insertion sort on gap
     for i in range(1, m):
         j = i
-        while j > 0 and cand[j, 0] < cand[j - 1, 0]:
+        while j > 0 and cand[j, _C_GAP] < cand[j - 1, 0]:
             for q in range(3):
                 tmp = cand[j, q]
                 cand[j, q] = cand[j - 1, q]
@@ -298,15 +314,15 @@ def _local_minima(gaps, ss, n, cand, max_c):
 @njit
 def _stationary(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi):
     """1-D NR for e2(S) = 0 with z, roll fixed; returns (S, converged)."""
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     hs = 1e-7
     for _ in range(_MAX_ITER):
         _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        e = o[4]
+        e = o[_PT_PARALLEL]
         if abs(e) < _TOL_PAR:
             return S, True
         _point(k, S + hs, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        de = (o[4] - e) / hs
+        de = (o[_PT_PARALLEL] - e) / hs
         if de == 0.0:
             return S, False
         dS = -e / de
@@ -327,7 +343,7 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
     ``mode[k]`` 0: stationary contact (e1 = e2 = 0); 1: edge contact of the tread region at the
     fixed S = x[k] (e1 = 0 only; the wheel rests on the region boundary).
     """
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     res = np.empty(4)
     r2 = np.empty(4)
     jac = np.empty((4, 4))
@@ -337,8 +353,8 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
     for it in range(_MAX_ITER):
         for k in range(2):
             _point(k, x[k], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-            res[2 * k] = o[3]
-            res[2 * k + 1] = o[4] if mode[k] == 0 else x[k] - sfix[k]
+            res[2 * k] = o[_PT_GAP]
+            res[2 * k + 1] = o[_PT_PARALLEL] if mode[k] == 0 else x[k] - sfix[k]
         if (abs(res[0]) < _TOL_GAP and abs(res[2]) < _TOL_GAP and abs(res[1]) < _TOL_PAR
                 and abs(res[3]) < _TOL_PAR):
             return it
@@ -347,8 +363,8 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
             xs[j] += hstep
             for k in range(2):
                 _point(k, xs[k], y, xs[2], xs[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                r2[2 * k] = o[3]
-                r2[2 * k + 1] = o[4] if mode[k] == 0 else xs[k] - sfix[k]
+                r2[2 * k] = o[_PT_GAP]
+                r2[2 * k + 1] = o[_PT_PARALLEL] if mode[k] == 0 else xs[k] - sfix[k]
             for i in range(4):
                 jac[i, j] = (r2[i] - res[i]) / hstep
         dx = np.linalg.solve(jac, -res)
@@ -363,34 +379,218 @@ def _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp):
 
 @njit
 def _fill_side(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out, base):
-    o = np.empty(16)
+    o = np.empty(_N_PT)
     _point(k, S, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-    out[base + 0] = o[0]
-    out[base + 1] = o[1]
-    out[base + 2] = o[2]
-    out[base + 3] = o[11]
-    out[base + 4] = o[12]
-    out[base + 5] = o[13]
-    out[base + 6] = o[5]
+    out[base + F_TREAD_POINT] = o[_PT_POINT]
+    out[base + F_TREAD_POINT + 1] = o[_PT_POINT + 1]
+    out[base + F_TREAD_POINT + 2] = o[_PT_POINT + 2]
+    out[base + F_TREAD_NORMAL] = o[_PT_RAIL_NORMAL]
+    out[base + F_TREAD_NORMAL + 1] = o[_PT_RAIL_NORMAL + 1]
+    out[base + F_TREAD_NORMAL + 2] = o[_PT_RAIL_NORMAL + 2]
+    out[base + F_TREAD_RADIUS] = o[_PT_RADIUS]
     sig = 1.0 if k == 0 else -1.0
-    out[base + 7] = math.atan(sig * o[8])
-    rp = o[6]
-    out[base + 8] = 1.0 / (o[5] * math.sqrt(1.0 + rp * rp))
-    out[base + 9] = -o[7] / (1.0 + rp * rp) ** 1.5
-    dh = o[8]
-    out[base + 10] = -o[9] / (1.0 + dh * dh) ** 1.5
-    return o[3], o[10], o[13]
+    out[base + F_TREAD_ANGLE] = math.atan(sig * o[_PT_RAIL_SLOPE])
+    rp = o[_PT_DRADIUS]
+    out[base + F_TREAD_CURV_WHEEL_ROLL] = 1.0 / (o[_PT_RADIUS] * math.sqrt(1.0 + rp * rp))
+    out[base + F_TREAD_CURV_WHEEL_LAT] = -o[_PT_DDRADIUS] / (1.0 + rp * rp) ** 1.5
+    dh = o[_PT_RAIL_SLOPE]
+    out[base + F_TREAD_CURV_RAIL] = -o[_PT_RAIL_CURV] / (1.0 + dh * dh) ** 1.5
+    return o[_PT_GAP], o[_PT_RAIL_T], o[_PT_RAIL_NORMAL + 2]
+
+
+@njit
+def _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps, ss,
+                    cand, x, mode):
+    """Start Newton-Raphson: the wheelset at rest on both treads, contacts at the gap minima.
+
+    Each contact starts at the lowest gap minimum of its tread region.
+
+    Parameters
+    ----------
+    y, psi : float
+        Lateral displacement (m) and yaw (rad).
+    x0 : ndarray, shape (4,)
+        Warm start [S_L, S_R, z, roll] (m, m, m, rad), used if ``use_x0`` (no roll search).
+    s_lo, s_hi : ndarray, shape (2,)
+        Tread region of each wheel, profile coordinate S, m.
+    gaps, ss : ndarray, shape (n_scan,)
+        Scratch for the silhouette scan (gap m, S m).
+    cand : ndarray, shape (16, 3)
+        Scratch for the gap minima (gap, S, interior flag).
+    x : ndarray, shape (4,)
+        Filled: [S_L, S_R, z, roll].
+    mode : ndarray of int64, shape (2,)
+        Filled per wheel: 0 stationary contact, 1 edge contact on the region boundary.
+
+    Returns
+    -------
+    bool
+        False if there is no resting position (a wheel does not reach its rail).
+    """
+    if use_x0:
+        phi, z = x0[3], x0[2]
+    else:
+        phi, z = _rest_roll(y, psi, s_lo, s_hi, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss)
+        if not (math.isfinite(phi) and math.isfinite(z)):
+            return False
+    # candidates on each tread at the resting (z, roll); NR from the lowest
+    for k in range(2):
+        n = _scan(k, y, z, phi, psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
+                  gp, gaps, ss)
+        m = _local_minima(gaps, ss, n, cand, 16)
+        x[k] = cand[0, _C_S] if m > 0 else (x0[k] if use_x0 else 0.0)
+        mode[k] = 1 if (m > 0 and cand[0, _C_INTERIOR] == 0.0) else 0
+    x[2] = z
+    x[3] = phi
+    return True
+
+
+@njit
+def _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps, ss,
+                    cand, o):
+    """Check wheel k for a contact jump at the converged (z, roll) = (x[2], x[3]).
+
+    Does another tread candidate penetrate? If so x[k] and mode[k] take it (an edge contact on
+    the region boundary, or the stationary point NR finds from the candidate) and True is
+    returned. ``o`` (16,) is scratch for :func:`_point`.
+    """
+    n = _scan(k, y, x[2], x[3], psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
+              gp, gaps, ss)
+    m = _local_minima(gaps, ss, n, cand, 16)
+    for c in range(m):
+        if abs(cand[c, _C_S] - x[k]) < 0.5e-3 or cand[c, _C_GAP] > 1e-6:
+            continue
+        if cand[c, _C_INTERIOR] == 0.0:      # region boundary: edge contact if it penetrates
+            _point(k, cand[c, _C_S], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+            if o[_PT_GAP] < -1e-9:
+                x[k] = cand[c, _C_S]
+                mode[k] = 1
+                return True
+            continue
+        Sc, ok = _stationary(k, cand[c, _C_S], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp,
+                             s_lo[k], s_hi[k])
+        if not ok or abs(Sc - x[k]) < 1e-5 or Sc < s_lo[k] or Sc > s_hi[k]:
+            continue
+        _point(k, Sc, y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+        if o[_PT_GAP] < -1e-9:
+            x[k] = Sc
+            mode[k] = 0
+            return True
+    return False
+
+
+@njit
+def _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi, gaps,
+                             ss, cand):
+    """Solve x = [S_L, S_R, z, roll] by NR (:func:`_newton`) until no contact slides or jumps.
+
+    NR restarts (at most 8 times) while a contact slides out of its tread region (it becomes
+    an edge contact) or jumps (:func:`_jumped_contact`). Returns the total NR iterations, -1 if
+    NR failed.
+    """
+    it_total = 0
+    o = np.empty(_N_PT)
+    for _restart in range(8):
+        xs = x.copy()
+        it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
+        if it < 0:
+            return -1
+        it_total += it
+        changed = False
+        for k in range(2):   # a stationary contact that slid out of the tread region -> edge
+            if mode[k] == 0 and (x[k] < s_lo[k] or x[k] > s_hi[k]):
+                x[:] = xs
+                x[k] = s_lo[k] if xs[k] < 0.5 * (s_lo[k] + s_hi[k]) else s_hi[k]
+                mode[k] = 1
+                changed = True
+        if changed:
+            continue
+        for k in range(2):
+            if _jumped_contact(k, y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi,
+                               gaps, ss, cand, o):
+                changed = True
+        if not changed:
+            break
+    return it_total
+
+
+@njit
+def _fill_flange_region(k, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, split, s_min, out,
+                        gaps, ss, cand):
+    """Fill the second (flange) contact of wheel k: fields ``F_FLANGE_*`` of ``out``.
+
+    The lowest of the region boundary (S = split[k], next to the tread) and every interior gap
+    minimum that NR confirms as a stationary point inside the region; gap ``NO_CONTACT_GAP`` if
+    the profile has no flange region.
+    """
+    fb = k * N_SIDE_FIELDS + F_FLANGE_GAP
+    if split[k] <= s_min:
+        out[fb] = NO_CONTACT_GAP
+        for q in range(1, 12):
+            out[fb + q] = 0.0
+        out[_A_S_FLANGE + k] = math.nan
+        out[_A_T_FLANGE + k] = math.nan
+        out[_A_FLANGE_STAT + k] = 0.0
+        return
+    o = np.empty(_N_PT)
+    n = _scan(k, y, z, phi, psi, s_min, split[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds, gp,
+              gaps, ss)
+    m = _local_minima(gaps, ss, n, cand, 16)
+    Sf = split[k]
+    _point(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+    best = o[_PT_GAP]
+    stat = 0.0
+    for c in range(m):
+        if cand[c, _C_INTERIOR] == 0.0:
+            continue
+        Sc, ok = _stationary(k, cand[c, _C_S], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
+                             s_min, split[k])
+        if ok and Sc <= split[k] and Sc >= s_min:
+            _point(k, Sc, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
+            if o[_PT_GAP] < best:
+                best = o[_PT_GAP]
+                Sf = Sc
+                stat = 1.0
+    e1, t, nz = _fill_side(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
+                           fb + 1 - F_TREAD_POINT)
+    out[fb] = e1 * nz if e1 < 0.5 else NO_CONTACT_GAP
+    out[_A_S_FLANGE + k] = Sf
+    out[_A_T_FLANGE + k] = t
+    out[_A_FLANGE_STAT + k] = stat
 
 
 @njit
 def solve_kernel(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, split, out):
     """Direct solve at lateral displacement y (m) and yaw psi (rad); fills ``out`` (_N_OUT).
 
-    ``gp = [y_tape, half_gauge, r0, z_centred]``; ``split[k]`` the wheel S of the tread/flange
-    boundary (-inf: no flange region). ``x0`` = [S_L, S_R, z, roll] warm start if ``use_x0``
-    (skips the roll search, keeps the candidate scan). Returns 0 on success, 1 if NR failed,
-    2 if a tread contact is an edge contact on the tread-region boundary (module docstring),
-    3 if there is no resting position (a wheel does not reach its rail).
+    The start (:func:`_start_contacts`), NR with its restarts on slides and jumps
+    (:func:`_converge_tread_contacts`), then the fields of each tread contact and of each
+    flange region (:func:`_fill_flange_region`).
+
+    Parameters
+    ----------
+    y, psi : float
+        Lateral displacement (m) and yaw (rad) of the wheelset relative to the track.
+    x0 : ndarray, shape (4,)
+        Warm start [S_L, S_R, z, roll] if ``use_x0`` (skips the roll search, keeps the
+        candidate scan).
+    wc, ws0, wds : ndarray (n_w, 4), float, float
+        Wheel profile spline: coefficients, first S (m), knot spacing (m).
+    rc, rs0, rds : ndarray (n_r, 4), float, float
+        Rail profile spline: coefficients, first t (m), knot spacing (m).
+    gp : ndarray, shape (4,)
+        [y_tape, half_gauge, r0, z_centred], m.
+    split : ndarray, shape (2,)
+        The wheel S of each tread/flange boundary, m (-inf: no flange region).
+    out : ndarray, shape (_N_OUT,)
+        Filled: the N_FIELDS values (``F_*``) and the auxiliary outputs (``_A_*``).
+
+    Returns
+    -------
+    int
+        0 on success, 1 if NR failed, 2 if a tread contact is an edge contact on the
+        tread-region boundary (module docstring), 3 if there is no resting position (a wheel
+        does not reach its rail).
     """
     s_min = ws0
     s_max = ws0 + wc.shape[0] * wds
@@ -405,113 +605,25 @@ def solve_kernel(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, split, out)
         s_hi[k] = s_max
     x = np.empty(4)
     mode = np.zeros(2, dtype=np.int64)
-    if use_x0:
-        phi, z = x0[3], x0[2]
-    else:
-        phi, z = _rest_roll(y, psi, s_lo, s_hi, wc, ws0, wds, rc, rs0, rds, gp, gaps, ss)
-        if not (math.isfinite(phi) and math.isfinite(z)):
-            return 3
-    # candidates on each tread at the resting (z, roll); NR from the lowest
-    for k in range(2):
-        n = _scan(k, y, z, phi, psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
-                  gp, gaps, ss)
-        m = _local_minima(gaps, ss, n, cand, 16)
-        x[k] = cand[0, 1] if m > 0 else (x0[k] if use_x0 else 0.0)
-        mode[k] = 1 if (m > 0 and cand[0, 2] == 0.0) else 0
-    x[2] = z
-    x[3] = phi
+    if not _start_contacts(y, psi, x0, use_x0, wc, ws0, wds, rc, rs0, rds, gp, s_lo, s_hi,
+                           gaps, ss, cand, x, mode):
+        return 3
+    it_total = _converge_tread_contacts(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp, s_lo,
+                                        s_hi, gaps, ss, cand)
+    if it_total < 0:
+        return 1
     status = 0
-    it_total = 0
-    o = np.empty(16)
-    for _restart in range(8):
-        xs = x.copy()
-        it = _newton(y, psi, x, mode, wc, ws0, wds, rc, rs0, rds, gp)
-        if it < 0:
-            return 1
-        it_total += it
-        changed = False
-        for k in range(2):   # a stationary contact that slid out of the tread region -> edge
-            if mode[k] == 0 and (x[k] < s_lo[k] or x[k] > s_hi[k]):
-                x[:] = xs
-                x[k] = s_lo[k] if xs[k] < 0.5 * (s_lo[k] + s_hi[k]) else s_hi[k]
-                mode[k] = 1
-                changed = True
-        if changed:
-            continue
-        # jump check: does any other tread candidate penetrate at the converged (z, roll)?
-        for k in range(2):
-            n = _scan(k, y, x[2], x[3], psi, s_lo[k], s_hi[k], _SCAN_STEP, wc, ws0, wds, rc,
-                      rs0, rds, gp, gaps, ss)
-            m = _local_minima(gaps, ss, n, cand, 16)
-            for c in range(m):
-                if abs(cand[c, 1] - x[k]) < 0.5e-3 or cand[c, 0] > 1e-6:
-                    continue
-                if cand[c, 2] == 0.0:      # region boundary: edge contact if it penetrates
-                    _point(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                    if o[3] < -1e-9:
-                        x[k] = cand[c, 1]
-                        mode[k] = 1
-                        changed = True
-                        break
-                    continue
-                Sc, ok = _stationary(k, cand[c, 1], y, x[2], x[3], psi, wc, ws0, wds, rc, rs0,
-                                     rds, gp, s_lo[k], s_hi[k])
-                if not ok or abs(Sc - x[k]) < 1e-5 or Sc < s_lo[k] or Sc > s_hi[k]:
-                    continue
-                _point(k, Sc, y, x[2], x[3], psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                if o[3] < -1e-9:
-                    x[k] = Sc
-                    mode[k] = 0
-                    changed = True
-                    break
-        if not changed:
-            break
     for k in range(2):
         if mode[k] == 1:
             status = 2
     z, phi = x[2], x[3]
     for k in range(2):
-        base = k * N_SIDE_FIELDS
         _e1, t, _nz = _fill_side(k, x[k], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
-                                 base)
+                                 k * N_SIDE_FIELDS)
         out[_A_S_TREAD + k] = x[k]
         out[_A_T_TREAD + k] = t
-        # second (flange) region
-        fb = base + F_FLANGE_GAP
-        if split[k] <= s_min:
-            out[fb] = NO_CONTACT_GAP
-            for q in range(1, 12):
-                out[fb + q] = 0.0
-            out[_A_S_FLANGE + k] = math.nan
-            out[_A_T_FLANGE + k] = math.nan
-            out[_A_FLANGE_STAT + k] = 0.0
-            continue
-        n = _scan(k, y, z, phi, psi, s_min, split[k], _SCAN_STEP, wc, ws0, wds, rc, rs0, rds,
-                  gp, gaps, ss)
-        m = _local_minima(gaps, ss, n, cand, 16)
-        # lowest of: the region boundary (S = split, next to the tread) and every interior
-        # minimum that NR confirms as a stationary point inside the region
-        Sf = split[k]
-        _point(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-        best = o[3]
-        stat = 0.0
-        for c in range(m):
-            if cand[c, 2] == 0.0:
-                continue
-            Sc, ok = _stationary(k, cand[c, 1], y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp,
-                                 s_min, split[k])
-            if ok and Sc <= split[k] and Sc >= s_min:
-                _point(k, Sc, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, o)
-                if o[3] < best:
-                    best = o[3]
-                    Sf = Sc
-                    stat = 1.0
-        e1, t, nz = _fill_side(k, Sf, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, out,
-                               fb + 1 - F_TREAD_POINT)
-        out[fb] = e1 * nz if e1 < 0.5 else NO_CONTACT_GAP
-        out[_A_S_FLANGE + k] = Sf
-        out[_A_T_FLANGE + k] = t
-        out[_A_FLANGE_STAT + k] = stat
+        _fill_flange_region(k, y, z, phi, psi, wc, ws0, wds, rc, rs0, rds, gp, split, s_min,
+                            out, gaps, ss, cand)
     out[F_Z] = z - gp[3]
     out[F_ROLL] = phi
     out[_A_Z_ABS] = z
@@ -943,7 +1055,7 @@ _SLOPE_STEP = 2e-6   # m, half-width of the central difference for the node y-de
 #: 2.5 mrad steps: S1002 flange-root jumps move 0-1 cells per 2.5 mrad up to 70 mrad and at
 #: most 2 cells between 70 and 80 mrad; paper_profile at most 1), so the band stays within one
 #: cell of the jump. Cost: 4x the 10 mrad grid's memory and build time.
-DEFAULT_N_YAW = 65
+DEFAULT_N_YAW = TABLE_N_YAW
 
 
 def _same_branch(a, b):
@@ -1102,7 +1214,8 @@ class ContactTable:
         return (self.y0, self.y_max), (self.yaw0, self.yaw_max)
 
     @classmethod
-    def build(cls, geometry, y_max=0.015, n_y=301, yaw_max=0.080, n_yaw=DEFAULT_N_YAW):
+    def build(cls, geometry, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+              n_yaw=DEFAULT_N_YAW):
         """Solve at every grid node (continuation is not needed: each node scans afresh).
 
         The y-derivative of every field at a node comes from two more solves at y +- 2 um
@@ -1164,7 +1277,8 @@ class ContactTable:
                    jump_y, jump_yaw, nodes_dy)
 
     @classmethod
-    def cached(cls, geometry, y_max=0.015, n_y=301, yaw_max=0.080, n_yaw=DEFAULT_N_YAW,
+    def cached(cls, geometry, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+               n_yaw=DEFAULT_N_YAW,
                cache_dir=None):
         """Load from ``$XDG_CACHE_HOME/bogie_sim_ros`` (or ``~/.cache/...``) or build and save.
 

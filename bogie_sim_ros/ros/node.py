@@ -18,12 +18,12 @@ from ..physics.errors import ConfigError
 from ..physics.params import resolve_params, validate_value
 from ..ros_util import plain_value, stamp_from_seconds
 from .adhesion_topics import AdhesionTopics
-from .commands import COMMANDS, CommandIntake, apply_commands
+from .commands import COMMANDS, CommandIntake, apply_commands, torque_commands
 from .diagnostics import Diagnostics
-from .graph_watch import GraphWatch, incompatible_type_events, namesake_running
+from .graph_watch import GraphWatch, namesake_running
 from .parameters import check_parameters, declare_simulation_parameters
 from .plant_topics import PLANT_COMMANDS, PlantTopics
-from .runner import PhysicsRunner
+from .runner import PhysicsRunner, executor_priority, use_realtime_scheduling
 from .startup import StartupProgress
 from .vehicle_topics import VehicleTopics
 from .watchdog import Watchdog
@@ -32,6 +32,20 @@ from .wheelset_topics import WheelsetTopics
 __all__ = ['BogieSimNode', 'DEFAULT_NODE_NAME']
 
 DEFAULT_NODE_NAME = 'bogie_sim'
+
+
+class _PublishView:
+    """The simulation as the topic groups of one publish period read it: the wheelset states
+    are built once for all groups (``Simulation.wheelsets`` builds them anew at every access;
+    in the four-axle vehicle's period they were built twice, about a tenth of its publish
+    cost); everything else is the simulation's own attribute."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.wheelsets = sim.wheelsets
+
+    def __getattr__(self, name: str):
+        return getattr(self._sim, name)
 
 
 class BogieSimNode(Node):
@@ -88,7 +102,9 @@ class BogieSimNode(Node):
         # brake cylinders, valves and tooth-wheel sensors (issue 15)
         self._plant = PlantTopics(self, sim, self._command_changed)
         self._intake = CommandIntake(self, n, lambda: self._runner.sim_time,
-                                     self._command_changed, refuse=self._plant.refuse_command)
+                                     self._command_changed,
+                                     specs=torque_commands(sim.plant.pneumatic))
+        self._intakes = (self._intake, self._plant.intake)
         self._watchdog = Watchdog(params['command_timeout'], params['command_timeout_action'])
         # Topic groups: one per feature, each publishes once per publish period.
         self._topic_groups = [WheelsetTopics(self, n, params['publish_clock']),
@@ -98,13 +114,9 @@ class BogieSimNode(Node):
         self._diagnostics = Diagnostics(self, sim, self._runner, self._intake, self._watchdog,
                                         extra_values=self._plant.diagnostic_values)
 
-        # Command publishers the node cannot hear (wrong type, missing wheelset): warned.
+        # Command publishers the node cannot hear (wrong type, missing wheelset): warned. No
+        # event handlers on the polled command subscriptions (graph_watch: why).
         self._graph_watch = GraphWatch(self, n, COMMANDS + PLANT_COMMANDS)
-        for sub in self.subscriptions:
-            expected = self._graph_watch.expected_type(sub.topic_name)
-            if expected is not None:
-                incompatible_type_events(self, sub, sub.topic_name, expected,
-                                         self._graph_watch.group)
 
         # Services: serialised among themselves, each waits for the physics thread.
         services = MutuallyExclusiveCallbackGroup()
@@ -150,6 +162,21 @@ class BogieSimNode(Node):
         self.publish_state()
         self._runner.start()
 
+    def use_realtime_executor(self) -> str:
+        """Put the calling thread, the one that spins the executor, under SCHED_FIFO one below
+        the physics thread (:func:`.runner.executor_priority`: why); return what it runs with.
+
+        Call it from the spinning thread before its first spin: the executor's worker threads,
+        created by it, inherit its scheduling. Nothing is done with ``realtime_priority`` 0
+        or at ``real_time_factor`` 0, as for the physics thread.
+        """
+        runner = self._runner
+        if runner.realtime_priority <= 0 or runner.pacer.rtf <= 0.0:
+            return 'normal'
+        runner.executor_scheduling = use_realtime_scheduling(
+            executor_priority(runner.realtime_priority), self.get_logger(), warn=False)
+        return runner.executor_scheduling
+
     def stop(self) -> None:
         """Stop the physics thread and wait for it."""
         self._runner.stop()
@@ -157,21 +184,20 @@ class BogieSimNode(Node):
     # ------------------------------------------------------------------ physics thread hooks
     def _before_step(self) -> None:
         self._plant.publish_samples()   # sensor samples of the previous step
-        self._intake.poll()
-        self._plant.poll()
-        pending, last = self._intake.take_pending()
-        plant_pending, plant_last = self._plant.take_pending()
-        apply_commands(self._sim, pending)
-        self._plant.apply(plant_pending)
-        if plant_last is not None and (last is None or plant_last > last):
-            last = plant_last
-        if self._watchdog.update(self._sim, self.get_logger(), bool(pending or plant_pending),
-                                 last):
+        received, last = False, None
+        for intake in self._intakes:
+            intake.poll()
+            pending, newest = intake.take_pending()
+            apply_commands(self._sim, pending)
+            received = received or bool(pending)
+            if newest is not None and (last is None or newest > last):
+                last = newest
+        if self._watchdog.update(self._sim, self.get_logger(), received, last):
             self._diagnostics.event()
 
     def _idle_poll(self) -> None:
-        self._intake.poll()
-        self._plant.poll()
+        for intake in self._intakes:
+            intake.poll()
 
     def _housekeeping(self) -> None:
         self._diagnostics.maybe_publish()
@@ -183,8 +209,9 @@ class BogieSimNode(Node):
         """Publish every topic group's state at the current simulation time."""
         self._last_published = self._sim.time
         stamp = stamp_from_seconds(self._sim.time)
+        view = _PublishView(self._sim)
         for group in self._topic_groups:
-            group.publish(self._sim, stamp)
+            group.publish(view, stamp)
 
     # ------------------------------------------------------------------ parameters
     def _check(self, parameters):
@@ -213,9 +240,17 @@ class BogieSimNode(Node):
     def set_parameters(self, parameter_list):
         """Set parameters one by one, each first checked against the schema.
 
-        rclpy applies the descriptors (type, range) before the on-set callbacks, so its
-        generic message ("Wrong parameter type", "out of range") would pre-empt the schema's
-        reason; checked here first, a refused value gets ``validate_value``'s one line.
+        Why an override and not only the public callbacks: Jazzy's rclpy checks the
+        descriptors (static type, FloatingPointRange / IntegerRange) in
+        ``_set_parameters_atomically_common`` before it calls any on-set callback, so its
+        generic reason ("Wrong parameter type, expected 'Type.DOUBLE'", "out of range Min: ...")
+        would pre-empt the schema's; a pre-set callback (``add_pre_set_parameters_callback``)
+        may only rewrite the list, and an emptied list is refused with rclpy's own words
+        ("parameter list cannot be empty"). Dropping the ranges and types from the descriptors
+        would lose what ``ros2 param describe`` and rqt show. So the one public entry the
+        parameter service calls is wrapped: checked here first, a refused value gets
+        ``validate_value``'s one line; an accepted one goes through rclpy unchanged (descriptors,
+        on-set and post-set callbacks, parameter events).
         """
         results = []
         for param in parameter_list:
