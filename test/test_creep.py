@@ -3,7 +3,7 @@ import csv
 import math
 from pathlib import Path
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -119,6 +119,7 @@ def test_friction_circle_and_secant_signs(angle, mag, k_s):
 
 @settings(max_examples=150, deadline=None)
 @given(xi_x=st.floats(-1.0, 1.0), xi_y=st.floats(-0.5, 0.5), xi_sp=st.floats(-5.0, 5.0))
+@example(xi_x=0.0, xi_y=0.0, xi_sp=2.3e-159)   # found by hypothesis: squares underflow
 def test_spin_secants_finite_and_exact(xi_x, xi_y, xi_sp):
     for fx, fy, kxx, kyy, kysp in (polach(xi_x, xi_y, xi_sp), she(xi_x, xi_y, xi_sp)):
         for k in (kxx, kyy, kysp):

@@ -288,7 +288,9 @@ def polach_creep_force(normal_load, a, b, c11, c22, c23, shear_modulus, mu0, fal
     f23 = gab * math.sqrt(a * b) * c23
     kappa = 1.0 + 6.3 * (1.0 - math.exp(-a / b))
     eps_m = 8.0 * b * math.sqrt(a * b) * shear_modulus * c23 * abs(xi_yc) / (3.0 * kappa * qmu)
-    s_c = math.sqrt(xi_x * xi_x + xi_yc * xi_yc)
+    # hypot, not sqrt of squares: for creepages near the underflow (xi ~ 1e-159, squares
+    # subnormal) the ratio below came out above 1 and the spin secant above f23
+    s_c = math.hypot(xi_x, xi_yc)
     ratio = 1.0                       # |xi_yc| / s_c, pure-spin limit at zero creepage
     if s_c > 0.0:
         ratio = abs(xi_yc) / s_c
