@@ -6,4 +6,4 @@ from .ros.commands import COMMAND_LIMITS
 from .ros.main import main
 from .ros.node import BogieSimNode
 
-__all__ = ['BogieSimNode', 'COMMAND_LIMITS', 'main']
+__all__ = ['COMMAND_LIMITS', 'BogieSimNode', 'main']

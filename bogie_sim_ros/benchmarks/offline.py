@@ -1,5 +1,7 @@
-"""Offline figures: start-up, real-time factor of whole runs, step, contact solve and table
-look-up costs (no ROS)."""
+"""Offline figures (no ROS).
+
+Start-up, real-time factor of whole runs, step, contact solve and table look-up costs.
+"""
 import gc
 import os
 import subprocess
@@ -47,9 +49,11 @@ def bench_cold_startup(rep):
 
 
 def _timed_advance(sim, duration):
-    """Advance ``sim`` by ``duration`` s; returns (wall s, CPU s of this thread). The CPU
-    figure is what the code costs, less sensitive to other processes on a shared machine (the
-    wall figure is the one the targets refer to)."""
+    """Advance ``sim`` by ``duration`` s; return (wall s, CPU s of this thread).
+
+    The CPU figure is what the code costs, less sensitive to other processes on a shared
+    machine (the wall figure is the one the targets refer to).
+    """
     gc.collect()
     c0 = time.thread_time()
     t0 = time.perf_counter()
@@ -91,6 +95,7 @@ def _step_samples(Simulation, config, n):
 
 
 def bench_steps(rep, Simulation, quick):
+    """Measure the cost of one ``Simulation.step()`` call (mean, p50, p99, max), us."""
     s1 = _step_samples(Simulation, 'paper_fig07.yaml', 5000 if quick else 20000)
     rep.add('single_wheelset_step_us_mean', float(s1.mean()), 'us')
     rep.add('single_wheelset_step_us_p50', percentile(s1, 50), 'us')
@@ -103,8 +108,11 @@ def bench_steps(rep, Simulation, quick):
 
 
 def bench_four_axle(rep, Simulation, quick):
-    """``four_axle_rtf``: the four-axle vehicle at 1 kHz offline, braking at 5 kN m per axle
-    from 30 m/s (config/four_axle_vehicle.yaml), with its per-step p99 (Simulation.step)."""
+    """``four_axle_rtf``: the four-axle vehicle at 1 kHz offline, with its per-step p99.
+
+    Braking at 5 kN m per axle from 30 m/s (config/four_axle_vehicle.yaml); the p99 of
+    Simulation.step.
+    """
     path = config_path('four_axle_vehicle.yaml')
     warm = Simulation.from_params_file(path)
     warm.advance(0.05)
@@ -139,6 +147,7 @@ def _table_loop_kernel():
 
 
 def bench_contact(rep, Simulation, quick):
+    """Measure the cost of one direct contact solve and of one table look-up, us."""
     from ..physics import model as mdl
     from ..physics._jit import JIT_ENABLED
     from ..physics.model_table import N_MODEL_FIELDS

@@ -8,8 +8,14 @@ from importlib import import_module
 
 from .errors import ConfigError, SimulationError
 
-__all__ = ['Simulation', 'kalker_coefficients', 'hertz_semi_axes', 'creep_force', 'ConfigError',
-           'SimulationError']
+__all__ = [
+    'ConfigError',
+    'Simulation',
+    'SimulationError',
+    'creep_force',
+    'hertz_semi_axes',
+    'kalker_coefficients',
+]
 
 _LAZY = {
     'Simulation': '.simulation',

@@ -26,7 +26,7 @@ from .simulation_commands import CommandSetters
 from .simulation_state import BodyState, StateAccess, WheelsetState
 from .stability import check_fixed_step
 
-__all__ = ['Simulation', 'WheelsetState', 'BodyState', 'Model']
+__all__ = ['BodyState', 'Model', 'Simulation', 'WheelsetState']
 
 _STATUS_TEXT = {
     mdl.ST_NONFINITE: 'non-finite state (numerical blow-up)',
@@ -71,6 +71,7 @@ class Simulation(CommandSetters, StateAccess):
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_params(cls, params):
+        """Build a simulation from a parameter dict (the same as ``Simulation(params)``)."""
         return cls(params)
 
     @classmethod
@@ -108,7 +109,7 @@ class Simulation(CommandSetters, StateAccess):
         self.plant.reset(self.state.q)     # cylinders empty, sensors start at t = 0
 
     def _new_integrator(self):
-        """The stepper the ``integrator`` parameter names (the plant hooks in its loop)."""
+        """Return the stepper the ``integrator`` parameter names (the plant hooks in its loop)."""
         p = self.params
         if p['integrator'] == 'adaptive':
             return AdaptiveIntegrator(self.model, rtol=p['adaptive_tolerance'], h_max=self.dt)
@@ -116,8 +117,11 @@ class Simulation(CommandSetters, StateAccess):
         return FixedStepIntegrator(self.model, self.dt, order, plant=self.plant.data)
 
     def _settle_normal_loads(self):
-        """Consistent normal loads before the first step: three evaluations of Eq. (4) at
-        rest (a step of 1e-9 s), each with the loads of the previous one."""
+        """Settle consistent normal loads before the first step.
+
+        Three evaluations of Eq. (4) at rest (a step of 1e-9 s), each with the loads of the
+        previous one.
+        """
         self._apply_commands(0.0)
         loads = self.state.tread_normal_loads.copy()
         for _ in range(3):
@@ -148,6 +152,7 @@ class Simulation(CommandSetters, StateAccess):
 
     @property
     def steps(self):
+        """Physics steps taken since the start or the last :meth:`reset`."""
         return self._steps
 
     @property
@@ -164,9 +169,11 @@ class Simulation(CommandSetters, StateAccess):
         raise self.fault
 
     def _table_range_cause(self):
-        """Which wheelset left the contact table, and where: lateral displacement or yaw
-        beyond it (the wheelset nearest the edge: the step may have crossed it in an
-        intermediate evaluation and ended just inside)."""
+        """Return which wheelset left the contact table, and where.
+
+        Lateral displacement or yaw beyond it (the wheelset nearest the edge: the step may have
+        crossed it in an intermediate evaluation and ended just inside).
+        """
         meta = self.model.table_meta
         y_max, yaw_max = -meta[0], -meta[3]
         worst = None
@@ -189,7 +196,7 @@ class Simulation(CommandSetters, StateAccess):
         return cause
 
     def _solver_fault(self, exc):
-        """The SimulationError for an exception of the linear solve (kept in ``fault``)."""
+        """Return the SimulationError for an exception of the linear solve (kept in ``fault``)."""
         if not (np.all(np.isfinite(self.state.q)) and np.all(np.isfinite(self.state.u))):
             cause = _STATUS_TEXT[mdl.ST_NONFINITE]   # NaN/inf reached the solver
         else:
@@ -218,9 +225,11 @@ class Simulation(CommandSetters, StateAccess):
             self._raise_fault(st)
 
     def _adaptive_step(self):
-        """One physics step of the error-controlled integrator: the plant and the adhesion
-        hooks at the physics step around its sub-steps (the kernels the compiled fixed-step
-        loop calls at its hooks). Returns the kernel status."""
+        """One physics step of the error-controlled integrator; return the kernel status.
+
+        The plant and the adhesion hooks run at the physics step around its sub-steps (the
+        kernels the compiled fixed-step loop calls at its hooks).
+        """
         t = self._local_time
         self.plant.before_step(self.dt, self.state.u, self.state.q, self.commands.brake_torque)
         adh = self.adhesion.data
@@ -235,9 +244,12 @@ class Simulation(CommandSetters, StateAccess):
         return st
 
     def advance(self, duration):
-        """Advance by ``duration`` seconds (rounded to whole steps; ValueError if not a finite
-        number >= 0)."""
-        nsteps = int(round(self._finite('duration', duration, 0.0) / self.dt))
+        """Advance by ``duration`` seconds, rounded to whole steps.
+
+        ValueError if ``duration`` is not a finite number >= 0.
+        """
+        # Python floats (_finite's float(), dt = 1 / a float parameter): round() gives an int
+        nsteps = round(self._finite('duration', duration, 0.0) / self.dt)
         if self.fault is not None:
             raise self.fault
         if isinstance(self._integrator, AdaptiveIntegrator):

@@ -1,6 +1,7 @@
-"""The command side of :class:`~.simulation.Simulation`: setters with their checks, and the
-schedule that turns held commands, scheduled brake events and lateral pulses into the kernel's
-``Commands`` arrays before a step.
+"""The command side of :class:`~.simulation.Simulation`: setters and the command schedule.
+
+The setters with their checks, and the schedule that turns held commands, scheduled brake
+events and lateral pulses into the kernel's ``Commands`` arrays before a step.
 
 The limits are those of the parameters that schedule the same commands (one place each:
 physics/params.py); a refused value raises ValueError and the previous command stays.
@@ -34,8 +35,10 @@ class CommandSetters:
     """
 
     def _init_commands(self):
-        """Commands cleared, the parameters' schedule and disturbance pulse loaded (start and
-        :meth:`~.simulation.Simulation.reset`)."""
+        """Clear the commands; load the parameters' schedule and disturbance pulse.
+
+        At the start and at :meth:`~.simulation.Simulation.reset`.
+        """
         p = self.params
         nw = self.num_wheelsets
         self._brake_torque = np.zeros(nw)
@@ -71,15 +74,19 @@ class CommandSetters:
         return value
 
     def _torque_actuated(self, what, value):
-        """A torque or shoe-force command on a pneumatic brake: 0 is accepted (nothing to
-        release: the cylinder makes the torque), anything else is refused."""
+        """Refuse a torque or shoe-force command other than 0 on a pneumatic brake.
+
+        0 is accepted (nothing to release: the cylinder makes the torque).
+        """
         if self.plant.pneumatic and value != 0.0:
             raise ValueError(f"{what}: the brake actuator is 'pneumatic' (give a pressure "
                              'demand: set_brake_pressure_demand)')
 
     def set_brake_torque(self, i, torque):
-        """Brake torque magnitude on wheelset i (N m, >= 0); it opposes the rotation
-        (brake.actuator 'torque')."""
+        """Set the brake torque magnitude on wheelset i (N m, >= 0).
+
+        It opposes the rotation (brake.actuator 'torque').
+        """
         self._check_ws(i)
         value = self._finite('brake torque', torque, 0.0, _MAX_BRAKE_TORQUE)
         self._torque_actuated('brake torque', value)
@@ -87,32 +94,44 @@ class CommandSetters:
         self._shoe_force[i] = -1.0
 
     def set_brake_shoe_force(self, i, force):
-        """Brake shoe force F_B on wheelset i (N, >= 0); torque by the paper's Eq. 1
-        (brake.actuator 'torque')."""
+        """Set the brake shoe force F_B on wheelset i (N, >= 0).
+
+        The torque follows by the paper's Eq. 1 (brake.actuator 'torque').
+        """
         self._check_ws(i)
         value = self._finite('brake shoe force', force, 0.0, MAX_BRAKE_SHOE_FORCE)
         self._torque_actuated('brake shoe force', value)
         self._shoe_force[i] = value
 
     def set_brake_pressure_demand(self, i, pressure):
-        """Brake cylinder pressure demand of wheelset i (Pa gauge, 0 <= p <=
-        brake.supply_pressure; brake.actuator 'pneumatic'). The cylinder follows it through
-        its dead time and fill / vent dynamics unless a valve is energised."""
+        """Set the brake cylinder pressure demand of wheelset i (Pa gauge).
+
+        0 <= p <= brake.supply_pressure; brake.actuator 'pneumatic'. The cylinder follows it
+        through its dead time and fill / vent dynamics unless a valve is energised.
+        """
         self.plant.actuators.set_pressure_demand(i, pressure)
 
     def set_hold_valve(self, i, on):
-        """Energise (True) or release the hold valve of wheelset i: the inlet closes and the
-        cylinder pressure stays (brake.actuator 'pneumatic')."""
+        """Energise (True) or release the hold valve of wheelset i.
+
+        Energised, the inlet closes and the cylinder pressure stays (brake.actuator
+        'pneumatic').
+        """
         self.plant.actuators.set_hold_valve(i, on)
 
     def set_dump_valve(self, i, on):
-        """Energise (True) or release the dump valve of wheelset i: the cylinder vents to
-        atmosphere whatever the demand (brake.actuator 'pneumatic')."""
+        """Energise (True) or release the dump valve of wheelset i.
+
+        Energised, the cylinder vents to atmosphere whatever the demand (brake.actuator
+        'pneumatic').
+        """
         self.plant.actuators.set_dump_valve(i, on)
 
     def release_brakes(self):
-        """Every brake command to zero, whatever the actuator (torques and shoe forces; or
-        pressure demands, with the valves released): what a watchdog does."""
+        """Set every brake command to zero, whatever the actuator: what a watchdog does.
+
+        Torques and shoe forces; or pressure demands, with the valves released.
+        """
         self._brake_torque[:] = 0.0
         self._shoe_force[:] = -1.0
         if self.plant.pneumatic:
@@ -122,7 +141,7 @@ class CommandSetters:
                 self.plant.actuators.set_dump_valve(i, False)
 
     def set_sensor_dropout(self, i, on):
-        """Testing aid: wheelset i's speed sensor signal lost (True) or back (False)."""
+        """Lose (True) or restore (False) wheelset i's speed sensor signal (testing aid)."""
         self.plant.sensors.set_dropout(i, on)
 
     def set_traction_torque(self, i, torque):
@@ -145,9 +164,11 @@ class CommandSetters:
         self._pulses.append((t, t + duration, i, force))
 
     def set_friction_coefficient(self, mu, wheelset=None):
-        """Wheel-rail friction coefficient (mu0): one value for all wheelsets or for
-        ``wheelset``, or a sequence with one value per wheelset. It is a parameter, not a
-        command: :meth:`reset` keeps it."""
+        """Set the wheel-rail friction coefficient (mu0).
+
+        One value for all wheelsets or for ``wheelset``, or a sequence with one value per
+        wheelset. It is a parameter, not a command: :meth:`reset` keeps it.
+        """
         if wheelset is None and isinstance(mu, (list, tuple, np.ndarray)):
             values = [self._finite('friction coefficient', v, *_MU_RANGE) for v in mu]
             if len(values) not in (1, self.num_wheelsets):
@@ -166,15 +187,20 @@ class CommandSetters:
         self.adhesion.override_schedule(self._local_time)   # the latest change wins
 
     def set_adhesion_parameters(self, changes):
-        """Change adhesion zones or the cleaning energy while running: ``changes`` maps
-        names of :data:`.adhesion.RUNTIME_PARAMETERS` to values, checked together with the
-        rest (ConfigError, one line: nothing changes). The rails start uncleaned."""
+        """Change adhesion zones or the cleaning energy while running.
+
+        ``changes`` maps names of :data:`.adhesion.RUNTIME_PARAMETERS` to values, checked
+        together with the rest (ConfigError, one line: nothing changes). The rails start
+        uncleaned.
+        """
         self.adhesion, accepted = self.adhesion.with_changes(self.params, changes)
         self.params.update(accepted)
 
     def inject_fault(self):
-        """Testing aid: make the state non-finite, so the next step halts with a
-        SimulationError (parameter ``fault_injection``); :meth:`reset` recovers."""
+        """Make the state non-finite, so the next step halts with a SimulationError.
+
+        A testing aid (parameter ``fault_injection``); :meth:`reset` recovers.
+        """
         self.state.u[mdl.IX] = math.nan
 
 
@@ -216,7 +242,7 @@ class CommandSetters:
         return brake_torque_from_shoe_force(force, mu_b, p['wheel_radius'])
 
     def _next_event_steps(self):
-        """Steps until the next scheduled change (brake event or pulse edge)."""
+        """Return the steps until the next scheduled change (brake event or pulse edge)."""
         t = self._local_time
         edges = [e[0] for e in self._schedule] + [self._fault_time]
         for (t0, t1, _, _) in self._pulses:
@@ -224,5 +250,5 @@ class CommandSetters:
         ahead = [e for e in edges if e > t + 1e-12]
         if not ahead:
             return None
-        return max(1, int(math.ceil((min(ahead) - t) / self.dt - 1e-9)))
+        return max(1, math.ceil((min(ahead) - t) / self.dt - 1e-9))
 

@@ -1,6 +1,7 @@
-"""The state side of :class:`~.simulation.Simulation`: the snapshots it gives
-(:class:`WheelsetState`, :class:`BodyState`) and the accessors that build them from the state
-vectors and the per-wheelset outputs (``State.out``, slots ``model.O_*``).
+"""The state side of :class:`~.simulation.Simulation`: the snapshots it gives.
+
+The snapshots (:class:`WheelsetState`, :class:`BodyState`) and the accessors that build them
+from the state vectors and the per-wheelset outputs (``State.out``, slots ``model.O_*``).
 
 Everything is SI, in the track frame (x forward, y left, z up).
 """
@@ -53,9 +54,12 @@ class WheelsetState:
 
 @dataclass
 class BodyState:
-    """Snapshot of a rigid body other than a wheelset (frame, bogie frame, car body): SI units,
-    track frame. ``orientation`` = (roll, pitch, yaw) of ``R = Rz(yaw) Rx(roll) Ry(pitch)``
-    (the wheelsets' convention); ``angular_rates`` are their time derivatives."""
+    """Snapshot of a rigid body other than a wheelset (frame, bogie frame, car body).
+
+    SI units, track frame. ``orientation`` = (roll, pitch, yaw) of
+    ``R = Rz(yaw) Rx(roll) Ry(pitch)`` (the wheelsets' convention); ``angular_rates`` are their
+    time derivatives.
+    """
 
     name: str
     position: tuple
@@ -65,8 +69,11 @@ class BodyState:
 
 
 class StateAccess:
-    """Snapshots of the state of :class:`~.simulation.Simulation` (a mixin): it reads
-    ``state``, ``model``, ``commands``, ``plant``, ``params``, ``x0`` and ``_traction``."""
+    """Snapshots of the state of :class:`~.simulation.Simulation` (a mixin).
+
+    It reads ``state``, ``model``, ``commands``, ``plant``, ``params``, ``x0`` and
+    ``_traction``.
+    """
 
     @property
     def wheelsets(self):
@@ -123,8 +130,10 @@ class StateAccess:
         )
 
     def body_state(self, name):
-        """:class:`BodyState` of the body called ``name`` (``frame``, ``bogie_<j>``,
-        ``car_body``; see ``model.body_names``)."""
+        """Return the :class:`BodyState` of the body called ``name``.
+
+        ``frame``, ``bogie_<j>``, ``car_body``; see ``model.body_names``.
+        """
         b = mdl.NQB * self.model.body_index(name)
         q, u = self.state.q, self.state.u
         return BodyState(name=name,
@@ -137,8 +146,10 @@ class StateAccess:
 
     @property
     def bogies(self):
-        """Bogie frames of the four-axle vehicle (index 0 = leading), :class:`BodyState`;
-        empty for the paper's models (their bogie is ``body_state('frame')``)."""
+        """Bogie frames of the four-axle vehicle (index 0 = leading), :class:`BodyState`.
+
+        Empty for the paper's models (their bogie is ``body_state('frame')``).
+        """
         return [self.body_state(n) for n in self.model.body_names if n.startswith('bogie_')]
 
     @property
@@ -151,13 +162,17 @@ class StateAccess:
         return 'car_body' if 'car_body' in names else 'frame'
 
     def frame_lateral_displacement(self):
-        """Lateral displacement of the frame (the sprung mass; the car body of the four-axle
-        vehicle) from the track centreline, m."""
+        """Return the lateral displacement of the frame from the track centreline, m.
+
+        The frame is the sprung mass; the car body of the four-axle vehicle.
+        """
         q, _ = self.frame_state()
         return float(q[mdl.IY] - mdl.track_shift(q[mdl.IX], self.model.P)[0])
 
     def frame_state(self):
-        """Position and velocity of the frame (the sprung mass; the car body of the four-axle
-        vehicle): (q[6], u[6])."""
+        """Return the position and velocity of the frame: (q[6], u[6]).
+
+        The frame is the sprung mass; the car body of the four-axle vehicle.
+        """
         b = mdl.NQB * self.model.body_index(self._sprung_body())
         return self.state.q[b:b + 6].copy(), self.state.u[b:b + 6].copy()

@@ -44,8 +44,9 @@ WARN_THROTTLE = 2.0             # s between repeated warnings about refused comm
 
 
 class PolledGroup(CallbackGroup):
-    """A callback group the executor never runs: its subscriptions are polled by the physics
-    thread (:meth:`CommandIntake.poll`).
+    """A callback group the executor never runs.
+
+    Its subscriptions are polled by the physics thread (:meth:`CommandIntake.poll`).
 
     Command messages thus cost the executor nothing: a flood of them (10 000/s) cannot keep
     its threads busy with per-message overhead (wait sets, takes: ~100 us of Python each,
@@ -55,13 +56,15 @@ class PolledGroup(CallbackGroup):
     """
 
     def can_execute(self, entity) -> bool:
+        """Return False: the executor never runs this group's entities."""
         return False
 
     def beginning_execution(self, entity) -> bool:
+        """Return False: the executor never begins executing this group's entities."""
         return False
 
     def ending_execution(self, entity) -> None:
-        pass
+        """Do nothing: no execution of this group's entities ever begins."""
 
 
 def _finite(x: float) -> bool:
@@ -69,7 +72,7 @@ def _finite(x: float) -> bool:
 
 
 def _shown(value) -> str:
-    """A command value as a warning shows it: floats in ``g`` format, others as repr."""
+    """Return a command value as a warning shows it: floats in ``g`` format, others as repr."""
     return f'{value:g}' if isinstance(value, float) else repr(value)
 
 
@@ -97,7 +100,7 @@ class CommandSpec:
 
 
 def torque_commands(pneumatic: bool = False) -> tuple[CommandSpec, ...]:
-    """The commands of :data:`COMMANDS` (std_msgs/Float64, limits :data:`COMMAND_LIMITS`).
+    """Return the commands of :data:`COMMANDS` (std_msgs/Float64, limits :data:`COMMAND_LIMITS`).
 
     On a pneumatic brake (``brake.actuator: pneumatic``) the cylinder makes the brake torque:
     a brake torque or shoe force other than 0 is refused (0 is accepted: nothing to release).
@@ -202,14 +205,17 @@ class CommandIntake:
                 callback(taken[0])
 
     def take_pending(self) -> tuple[dict, float | None]:
-        """The valid commands received since the last call, {(i, name): value}, and the sim
-        time of the newest valid command (None if there was none since start or reset)."""
+        """Return the valid commands since the last call and the newest one's sim time.
+
+        The commands as {(i, name): value}; the time is None if there was no valid command
+        since start or reset.
+        """
         with self._lock:
             pending, self._pending = self._pending, {}
             return pending, self._last_command_time
 
     def last_valid(self) -> list[dict]:
-        """A copy of the last valid value of every command, one dict per wheelset."""
+        """Return a copy of the last valid value of every command, one dict per wheelset."""
         with self._lock:
             return [dict(c) for c in self._last_valid]
 
@@ -222,7 +228,9 @@ class CommandIntake:
 
 
 def apply_commands(sim, pending: dict) -> None:
-    """Hand commands {(i, name): value} to the simulation's setters ``set_<name>(i, value)``
-    (values already checked by their :class:`CommandSpec`)."""
+    """Hand commands {(i, name): value} to the simulation's setters ``set_<name>(i, value)``.
+
+    The values are already checked by their :class:`CommandSpec`.
+    """
     for (i, name), value in pending.items():
         getattr(sim, f'set_{name}')(i, value)

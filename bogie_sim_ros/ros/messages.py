@@ -51,8 +51,10 @@ def odometry(ws, child_frame: str, stamp) -> Odometry:
 
 
 def contact_wrench(ws, side: int, stamp) -> WrenchStamped:
-    """Contact force on one wheel (0 left, 1 right) in the track frame, N: x the longitudinal
-    creep force, y the lateral creep force, z the normal load."""
+    """Return the contact force on one wheel (0 left, 1 right) in the track frame, N.
+
+    x the longitudinal creep force, y the lateral creep force, z the normal load.
+    """
     w = WrenchStamped()
     w.header.stamp = stamp
     w.header.frame_id = TRACK_FRAME
@@ -63,8 +65,11 @@ def contact_wrench(ws, side: int, stamp) -> WrenchStamped:
 
 
 def joint_state(wheelsets, stamp) -> JointState:
-    """The axles as joints ``wheelset_<i>_axle``: spin angle (rad), angular velocity (rad/s),
-    applied brake torque (N m). Every array is filled (an empty one trips bag readers)."""
+    """Return the axles as joints ``wheelset_<i>_axle``.
+
+    Spin angle (rad), angular velocity (rad/s), applied brake torque (N m). Every array is
+    filled (an empty one trips bag readers).
+    """
     joints = JointState()
     joints.header.stamp = stamp
     for i, ws in enumerate(wheelsets):

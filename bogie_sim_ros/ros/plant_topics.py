@@ -24,8 +24,11 @@ PLANT_COMMANDS = ('brake_pressure_demand', 'hold_valve', 'dump_valve')
 
 
 def plant_commands(pneumatic: bool, supply_pressure: float) -> tuple[CommandSpec, ...]:
-    """The commands of :data:`PLANT_COMMANDS`: the pressure demand (Float64, Pa gauge, 0 ..
-    ``supply_pressure``) and the two valves (Bool); all refused on a ``torque`` brake."""
+    """Return the commands of :data:`PLANT_COMMANDS`; all refused on a ``torque`` brake.
+
+    The pressure demand (Float64, Pa gauge, 0 .. ``supply_pressure``) and the two valves
+    (Bool).
+    """
     def reason(name):
         def refused(value):
             if not pneumatic:
@@ -90,7 +93,8 @@ class PlantTopics:
         """Publish the sensor samples taken since the last call (physics thread, every step).
 
         The last sample of a step is published (at 1 kHz physics a sensor rate above 1 kHz
-        would take several samples in one step; its rate is bounded to that by design)."""
+        would take several samples in one step; its rate is bounded to that by design).
+        """
         sensors = self._sim.plant.sensors
         samples = sensors.samples
         if samples == self._samples_seen:

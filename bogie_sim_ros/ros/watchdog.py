@@ -59,6 +59,6 @@ class Watchdog:
         return False
 
     def status_message(self) -> str:
-        """The simulator diagnostic's message while timed out."""
+        """Return the simulator diagnostic's message while timed out."""
         return (f'controller silent for > {self.timeout:g} s: brake '
                 f'{"released" if self.action == "release" else "held"}')
