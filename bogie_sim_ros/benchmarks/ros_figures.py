@@ -254,7 +254,8 @@ def _measure(client, proc, duration: float, t_first: float, rep, suffix: str) ->
         diag1 = client.diag[-1][1]
     return {'odom': odom, 'omega': omega, 'diag0': diag0, 'diag1': diag1, 'probes': probes,
             'rss_warm': rss_warm, 'rss_peak': rss_peak, 'cpu': cpu,
-            'load_after': load_average(), 'scheduling': diag1.get('scheduling', '?')}
+            'load_after': load_average(), 'scheduling': diag1.get('scheduling', '?'),
+            'executor_scheduling': diag1.get('executor_scheduling', '?')}
 
 
 def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
@@ -286,6 +287,7 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     rep.detail(f'node_max_lag_s{suffix}', float(diag1['max_lag']))
     rep.add(f'node_achieved_rtf{suffix}', float(diag1['achieved_real_time_factor']), 'x')
     rep.add(f'node_scheduling{suffix}', obs['scheduling'])
+    rep.add(f'node_executor_scheduling{suffix}', obs['executor_scheduling'])
     lat = [_latency(obs['omega'], t, PROBE_THRESHOLD) for t in obs['probes']]
     found = [v for v in lat if v is not None]
     rep.add(f'command_probes{suffix}', f'{len(found)}/{len(lat)}')
@@ -374,41 +376,3 @@ def _flood(client, proc, env):
         sent = 0
     client.publish_brake(0.0)
     return quiet, flooded, sent
-
-
-def bench_node_cold(rep, params=()):
-    """``node_first_message_cold_s``: launch to the first state message with empty caches
-    (``XDG_CACHE_HOME`` an empty folder: no contact table, no compiled kernels), as the first
-    start after an install that did not prepare them."""
-    domain = random.randint(201, 230)
-    with tempfile.TemporaryDirectory(prefix='bogie_bench_cache_') as cache:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), XDG_CACHE_HOME=cache,
-                   ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
-                   RCUTILS_COLORIZED_OUTPUT='0')
-        env.pop('ROS_LOCALHOST_ONLY', None)
-        env.pop('BOGIE_SIM_NUMBA_CACHE_DIR', None)
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        cmd = [sys.executable, '-m', 'bogie_sim_ros', '--ros-args']
-        for p in params:
-            cmd += ['-p', p]
-        log = tempfile.NamedTemporaryFile(prefix='bogie_bench_cold_', suffix='.log',
-                                          delete=False)
-        rep.add('load_average_1min_before_cold_start', load_average())
-        t_launch = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                cwd=str(REPO))
-        client = None
-        try:
-            client = _NodeClient(domain)
-            if not client.wait_for(lambda: len(client.omega) > 0, 300.0):
-                raise RuntimeError('no message from the node within 300 s of a cold start')
-            rep.add('node_first_message_cold_s', time.perf_counter() - t_launch, 's')
-            rep.add('node_peak_rss_mb_cold', _vm_hwm_mb(proc.pid), 'MB')
-        finally:
-            if client is not None:
-                client.close()
-            _stop_node(proc)
-            log.close()
-        with open(log.name, encoding='utf-8', errors='replace') as f:
-            rep.detail('node_cold_start_log', f.read()[-4000:])
-        os.unlink(log.name)

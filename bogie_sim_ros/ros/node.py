@@ -20,10 +20,10 @@ from ..ros_util import plain_value, stamp_from_seconds
 from .adhesion_topics import AdhesionTopics
 from .commands import COMMANDS, CommandIntake, apply_commands, torque_commands
 from .diagnostics import Diagnostics
-from .graph_watch import GraphWatch, incompatible_type_events, namesake_running
+from .graph_watch import GraphWatch, namesake_running
 from .parameters import check_parameters, declare_simulation_parameters
 from .plant_topics import PLANT_COMMANDS, PlantTopics
-from .runner import PhysicsRunner
+from .runner import PhysicsRunner, executor_priority, use_realtime_scheduling
 from .startup import StartupProgress
 from .vehicle_topics import VehicleTopics
 from .watchdog import Watchdog
@@ -32,6 +32,20 @@ from .wheelset_topics import WheelsetTopics
 __all__ = ['BogieSimNode', 'DEFAULT_NODE_NAME']
 
 DEFAULT_NODE_NAME = 'bogie_sim'
+
+
+class _PublishView:
+    """The simulation as the topic groups of one publish period read it: the wheelset states
+    are built once for all groups (``Simulation.wheelsets`` builds them anew at every access;
+    in the four-axle vehicle's period they were built twice, about a tenth of its publish
+    cost); everything else is the simulation's own attribute."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.wheelsets = sim.wheelsets
+
+    def __getattr__(self, name: str):
+        return getattr(self._sim, name)
 
 
 class BogieSimNode(Node):
@@ -100,13 +114,9 @@ class BogieSimNode(Node):
         self._diagnostics = Diagnostics(self, sim, self._runner, self._intake, self._watchdog,
                                         extra_values=self._plant.diagnostic_values)
 
-        # Command publishers the node cannot hear (wrong type, missing wheelset): warned.
+        # Command publishers the node cannot hear (wrong type, missing wheelset): warned. No
+        # event handlers on the polled command subscriptions (graph_watch: why).
         self._graph_watch = GraphWatch(self, n, COMMANDS + PLANT_COMMANDS)
-        for sub in self.subscriptions:
-            expected = self._graph_watch.expected_type(sub.topic_name)
-            if expected is not None:
-                incompatible_type_events(self, sub, sub.topic_name, expected,
-                                         self._graph_watch.group)
 
         # Services: serialised among themselves, each waits for the physics thread.
         services = MutuallyExclusiveCallbackGroup()
@@ -152,6 +162,21 @@ class BogieSimNode(Node):
         self.publish_state()
         self._runner.start()
 
+    def use_realtime_executor(self) -> str:
+        """Put the calling thread, the one that spins the executor, under SCHED_FIFO one below
+        the physics thread (:func:`.runner.executor_priority`: why); return what it runs with.
+
+        Call it from the spinning thread before its first spin: the executor's worker threads,
+        created by it, inherit its scheduling. Nothing is done with ``realtime_priority`` 0
+        or at ``real_time_factor`` 0, as for the physics thread.
+        """
+        runner = self._runner
+        if runner.realtime_priority <= 0 or runner.pacer.rtf <= 0.0:
+            return 'normal'
+        runner.executor_scheduling = use_realtime_scheduling(
+            executor_priority(runner.realtime_priority), self.get_logger(), warn=False)
+        return runner.executor_scheduling
+
     def stop(self) -> None:
         """Stop the physics thread and wait for it."""
         self._runner.stop()
@@ -184,8 +209,9 @@ class BogieSimNode(Node):
         """Publish every topic group's state at the current simulation time."""
         self._last_published = self._sim.time
         stamp = stamp_from_seconds(self._sim.time)
+        view = _PublishView(self._sim)
         for group in self._topic_groups:
-            group.publish(self._sim, stamp)
+            group.publish(view, stamp)
 
     # ------------------------------------------------------------------ parameters
     def _check(self, parameters):
