@@ -1,5 +1,7 @@
-"""ROS figures: the node in a subprocess at real_time_factor 1.0, observed from this process
-(publish jitter, overruns, command latency, memory, first message)."""
+"""ROS figures: the node in a subprocess at real_time_factor 1.0, observed from this process.
+
+Publish jitter, overruns, command latency, memory, first message.
+"""
 import contextlib
 import math
 import os
@@ -126,8 +128,10 @@ class _NodeClient:
 
 
 def _proc_status_mb(pid, key: str) -> float:
-    """A memory figure of /proc/PID/status (``VmRSS``, ``VmHWM``: kB there), MB; NaN if the
-    process is gone."""
+    """Return a memory figure of /proc/PID/status, MB; NaN if the process is gone.
+
+    ``key`` is ``VmRSS`` or ``VmHWM`` (kB there).
+    """
     try:
         with open(f'/proc/{pid}/status', encoding='ascii') as f:
             for line in f:
@@ -144,7 +148,7 @@ def _vm_hwm_mb(pid) -> float:
 
 
 def _cpu_seconds(pid):
-    """utime + stime of a process, s (from /proc/PID/stat)."""
+    """Return utime + stime of a process, s (from /proc/PID/stat)."""
     try:
         with open(f'/proc/{pid}/stat', encoding='ascii') as f:
             fields = f.read().rsplit(')', 1)[1].split()
@@ -154,8 +158,11 @@ def _cpu_seconds(pid):
 
 
 def _latency(omega, t_pub, threshold):
-    """Receive time of the first omega message after ``t_pub`` whose third difference is
-    below ``-threshold`` (the brake's deceleration), minus ``t_pub``; None if none in 100 ms."""
+    """Return the latency of the brake command published at ``t_pub``; None if none in 100 ms.
+
+    The receive time of the first omega message after ``t_pub`` whose third difference is
+    below ``-threshold`` (the brake's deceleration), minus ``t_pub``.
+    """
     before = [w for t, w in omega if t < t_pub][-3:]
     if len(before) < 3:
         return None
@@ -219,9 +226,11 @@ def _stop_node(proc) -> None:
 
 
 def _measure(client, proc, duration: float, t_first: float, rep, suffix: str) -> dict:
-    """Observe the running node for ``duration`` s: odom receive times, omega, the simulator
-    diagnostics before and after, the brake-step probes, RSS and CPU (raw, for
-    :func:`_report_node`)."""
+    """Observe the running node for ``duration`` s; return the raw observations.
+
+    Odom receive times, omega, the simulator diagnostics before and after, the brake-step
+    probes, RSS and CPU (raw, for :func:`_report_node`).
+    """
     time.sleep(2.0)  # settle: discovery, first-step compile/cache load, resync
     rep.add(f'load_average_1min_before_node{suffix}', load_average())
     with client.lock:
@@ -259,8 +268,10 @@ def _measure(client, proc, duration: float, t_first: float, rep, suffix: str) ->
 
 
 def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
-    """The figures of one :func:`_measure` window: publish jitter and lateness, overruns,
-    command latency, memory and CPU."""
+    """Report the figures of one :func:`_measure` window.
+
+    Publish jitter and lateness, overruns, command latency, memory and CPU.
+    """
     odom, diag0, diag1 = obs['odom'], obs['diag0'], obs['diag1']
     recv = np.array([o[0] for o in odom], dtype=np.int64)
     src = np.array([o[1] for o in odom], dtype=np.int64)
@@ -270,9 +281,9 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     src_jitter = np.abs(np.diff(src) * 1e-6 - period_ms)
     lateness = (recv - stamp) * 1e-6
     lateness -= lateness.min()
-    physics_steps = int(round(duration * 1000))
+    physics_steps = round(duration * 1000)   # duration: a Python float (argparse): an int
     rep.add(f'publish_messages{suffix}', len(odom))
-    rep.detail(f'publish_messages_expected{suffix}', int(round(duration * 100)))
+    rep.detail(f'publish_messages_expected{suffix}', round(duration * 100))
     rep.add(f'publish_jitter_ms_p50{suffix}', percentile(jitter, 50), 'ms')
     rep.add(f'publish_jitter_ms_p99{suffix}', percentile(jitter, 99), 'ms')
     rep.add(f'publish_jitter_ms_max{suffix}', float(jitter.max()), 'ms')
@@ -303,7 +314,7 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
 
 
 def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=()):
-    """The node at real_time_factor 1.0, 100 Hz publish, observed for ``duration`` s.
+    """Observe the node at real_time_factor 1.0, 100 Hz publish, for ``duration`` s.
 
     ``loaded``: one other CPU-bound process runs for the whole measurement (figures get the
     suffix ``_loaded``). ``flood``: afterwards, overruns in 5 s of quiet and in 5 s of a

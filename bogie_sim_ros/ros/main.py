@@ -26,7 +26,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
-    """The node's own options (ROS arguments follow ``--ros-args``)."""
+    """Return the parser of the node's own options (ROS arguments follow ``--ros-args``)."""
     parser = OneLineParser(
         prog=prog,
         description='Real-time railway bogie braking simulator (ROS 2 node). Without '
@@ -114,7 +114,7 @@ def main(args=None) -> int:
     sys.unraisablehook = _quiet_keyboard_interrupt
     stop = threading.Event()
 
-    def on_signal(signum, frame):  # noqa: ARG001 - signal handler signature
+    def on_signal(signum, frame):  # the signal handler signature (arguments unused)
         stop.set()
 
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -127,7 +127,7 @@ def main(args=None) -> int:
     try:
         own_args = remove_ros_args(argv)[1:]
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:  # rcl's parse errors: bad --ros-args
+    except Exception as exc:  # noqa: BLE001 - rcl's parse errors (bad --ros-args): one line, exit 2
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         first = first.split(', at /')[0]  # drop rcl's C source locations
         print(f'{PROG}: error: invalid ROS arguments: {first}', file=sys.stderr)

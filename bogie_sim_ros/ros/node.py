@@ -29,16 +29,18 @@ from .vehicle_topics import VehicleTopics
 from .watchdog import Watchdog
 from .wheelset_topics import WheelsetTopics
 
-__all__ = ['BogieSimNode', 'DEFAULT_NODE_NAME']
+__all__ = ['DEFAULT_NODE_NAME', 'BogieSimNode']
 
 DEFAULT_NODE_NAME = 'bogie_sim'
 
 
 class _PublishView:
-    """The simulation as the topic groups of one publish period read it: the wheelset states
-    are built once for all groups (``Simulation.wheelsets`` builds them anew at every access;
-    in the four-axle vehicle's period they were built twice, about a tenth of its publish
-    cost); everything else is the simulation's own attribute."""
+    """The simulation as the topic groups of one publish period read it.
+
+    The wheelset states are built once for all groups (``Simulation.wheelsets`` builds them
+    anew at every access; in the four-axle vehicle's period they were built twice, about a
+    tenth of its publish cost); everything else is the simulation's own attribute.
+    """
 
     def __init__(self, sim):
         self._sim = sim
@@ -143,8 +145,10 @@ class BogieSimNode(Node):
 
     # ------------------------------------------------------------------ lifecycle
     def refuse_namesake(self, stop=None) -> None:
-        """Raise ConfigError if a node of this full name is already running (call before
-        :meth:`start`: two nodes of one name interleave their /clock and state topics).
+        """Raise ConfigError if a node of this full name is already running.
+
+        Call before :meth:`start`: two nodes of one name interleave their /clock and state
+        topics.
 
         Waits for discovery up to 5 s after the node's creation; ``stop`` (threading.Event,
         set by a signal) ends the wait.
@@ -163,8 +167,9 @@ class BogieSimNode(Node):
         self._runner.start()
 
     def use_realtime_executor(self) -> str:
-        """Put the calling thread, the one that spins the executor, under SCHED_FIFO one below
-        the physics thread (:func:`.runner.executor_priority`: why); return what it runs with.
+        """Put the thread that spins the executor under SCHED_FIFO one below the physics thread.
+
+        :func:`.runner.executor_priority` says why; return what the thread runs with.
 
         Call it from the spinning thread before its first spin: the executor's worker threads,
         created by it, inherit its scheduling. Nothing is done with ``realtime_priority`` 0
@@ -271,8 +276,10 @@ class BogieSimNode(Node):
         return self._check(parameters)
 
     def post_set_parameters_callback(self, parameters) -> None:
-        """Hand an accepted friction coefficient, adhesion zones (or a fault injection) to the
-        simulation."""
+        """Hand accepted parameters on to the simulation (through the physics runner).
+
+        A friction coefficient, adhesion zones (or a fault injection).
+        """
         if not self._running:
             return
         changes = self._adhesion_changes(parameters)

@@ -2,7 +2,7 @@
 import threading
 import time
 
-__all__ = ['Pacer', 'RESYNC_LAG']
+__all__ = ['RESYNC_LAG', 'Pacer']
 
 RESYNC_LAG = 0.5                # s wall behind schedule after which the loop resynchronises
 
@@ -60,6 +60,7 @@ class Pacer:
         return False
 
     def step_done(self) -> None:
+        """Count a step taken: the next one is due one period later."""
         self.k += 1
 
     def check_lag(self) -> None:

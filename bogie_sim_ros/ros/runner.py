@@ -133,8 +133,11 @@ class PhysicsRunner:
         return True
 
     def complete_period(self) -> None:
-        """Step to the end of the current publish period (before pausing: paused states are
-        always published ones, and each step service call then advances one period)."""
+        """Step to the end of the current publish period.
+
+        Before pausing: paused states are always published ones, and each step service call
+        then advances one period.
+        """
         while self._period_step != 0:
             if not self.step():
                 break
@@ -159,7 +162,7 @@ class PhysicsRunner:
             function, done, result = self._requests.popleft()
             try:
                 result.append(function())
-            except Exception as exc:  # handed back to the waiting service thread
+            except Exception as exc:  # noqa: BLE001 - handed back to the waiting service thread
                 result.append(exc)
             done.set()
 

@@ -19,7 +19,7 @@ FIRST_WORDS = 1.0   # s: a step shorter than this says nothing
 
 
 def kernels_cached() -> bool:
-    """True when numba's cache for the current sources holds compiled kernels."""
+    """Return True when numba's cache for the current sources holds compiled kernels."""
     from ..physics._jit import CACHE_DIR, JIT_ENABLED
 
     if not JIT_ENABLED:
@@ -72,6 +72,7 @@ class StartupProgress:
                 self._say(f'still starting: {time.monotonic() - t0:.0f} s')
 
     def __enter__(self):
+        """Start reporting progress (a ticker thread) for the ``with`` block."""
         self._t0 = time.monotonic()
         progress.set_reporter(self._on_progress)
         self._thread = threading.Thread(target=self._ticker, name='bogie_sim_startup',
@@ -80,6 +81,7 @@ class StartupProgress:
         return self
 
     def __exit__(self, *exc):
+        """Stop the ticker; say how long the start took if it was slow and succeeded."""
         self._done.set()
         progress.set_reporter(None)
         self._thread.join(timeout=1.0)
