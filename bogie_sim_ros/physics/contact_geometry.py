@@ -68,15 +68,40 @@ from .errors import ConfigError
 from .profiles import spline_eval
 
 __all__ = [
-    'WheelsetGeometry', 'ContactSolution', 'ContactTable', 'ContactSolveError', 'make_geometry',
-    'equivalent_conicity', 'table_lookup_kernel', 'solve_kernel', 'field_index',
-    'N_SIDE_FIELDS', 'N_FIELDS',
-    'F_TREAD_POINT', 'F_TREAD_NORMAL', 'F_TREAD_RADIUS', 'F_TREAD_ANGLE',
-    'F_TREAD_CURV_WHEEL_ROLL', 'F_TREAD_CURV_WHEEL_LAT', 'F_TREAD_CURV_RAIL',
-    'F_FLANGE_GAP', 'F_FLANGE_POINT', 'F_FLANGE_NORMAL', 'F_FLANGE_RADIUS', 'F_FLANGE_ANGLE',
-    'F_FLANGE_CURV_WHEEL_ROLL', 'F_FLANGE_CURV_WHEEL_LAT', 'F_FLANGE_CURV_RAIL',
-    'F_Z', 'F_ROLL', 'NO_CONTACT_GAP', 'cell_slopes', 'jump_cells', 'hermite_table_data',
-    'JUMP_CONTACT_TRAVEL', 'FLANGE_FIELDS',
+    'FLANGE_FIELDS',
+    'F_FLANGE_ANGLE',
+    'F_FLANGE_CURV_RAIL',
+    'F_FLANGE_CURV_WHEEL_LAT',
+    'F_FLANGE_CURV_WHEEL_ROLL',
+    'F_FLANGE_GAP',
+    'F_FLANGE_NORMAL',
+    'F_FLANGE_POINT',
+    'F_FLANGE_RADIUS',
+    'F_ROLL',
+    'F_TREAD_ANGLE',
+    'F_TREAD_CURV_RAIL',
+    'F_TREAD_CURV_WHEEL_LAT',
+    'F_TREAD_CURV_WHEEL_ROLL',
+    'F_TREAD_NORMAL',
+    'F_TREAD_POINT',
+    'F_TREAD_RADIUS',
+    'F_Z',
+    'JUMP_CONTACT_TRAVEL',
+    'NO_CONTACT_GAP',
+    'N_FIELDS',
+    'N_SIDE_FIELDS',
+    'ContactSolution',
+    'ContactSolveError',
+    'ContactTable',
+    'WheelsetGeometry',
+    'cell_slopes',
+    'equivalent_conicity',
+    'field_index',
+    'hermite_table_data',
+    'jump_cells',
+    'make_geometry',
+    'solve_kernel',
+    'table_lookup_kernel',
 ]
 
 # --- field layout of ``values`` (per side k: index = k * N_SIDE_FIELDS + F_*) ------------------
@@ -1003,8 +1028,8 @@ def cell_slopes(f, h, jump, exact=None):
     n = f.shape[-1]
     d = np.diff(f, axis=-1) / h
     smooth = np.broadcast_to(~np.asarray(jump, bool), d.shape)
-    zero = np.zeros(f.shape[:-1] + (1,))
-    no = np.zeros(f.shape[:-1] + (1,), bool)
+    zero = np.zeros((*f.shape[:-1], 1))
+    no = np.zeros((*f.shape[:-1], 1), bool)
     # secants and smoothness of the cells around node i: ll (i-2), l (i-1), r (i), rr (i+1)
     dl = np.concatenate([zero, d], axis=-1)
     dr = np.concatenate([d, zero], axis=-1)
@@ -1054,7 +1079,7 @@ DEFAULT_N_YAW = TABLE_N_YAW
 
 
 def _same_branch(a, b):
-    """True if two solve outputs have their contacts on the same branch (no jump between)."""
+    """Return True if two solve outputs have their contacts on the same branch (no jump)."""
     for q in (_A_S_TREAD, _A_S_TREAD + 1, _A_S_FLANGE, _A_S_FLANGE + 1):
         if not abs(a[q] - b[q]) < 0.1 * JUMP_CONTACT_TRAVEL and not (
                 math.isnan(a[q]) and math.isnan(b[q])):
@@ -1084,7 +1109,7 @@ def jump_cells(branch):
         # ~2 mm in every cell), which is no jump. Compared with the smaller neighbour, so two
         # jumps side by side are both found.
         t = np.moveaxis(travel, axis, -1)
-        big = np.full(t.shape[:-1] + (1,), np.inf)
+        big = np.full((*t.shape[:-1], 1), np.inf)
         left = np.concatenate([big, t[..., :-1]], axis=-1)
         right = np.concatenate([t[..., 1:], big], axis=-1)
         beside = np.minimum(left, right)
@@ -1128,7 +1153,7 @@ def hermite_table_data(nodes, dy, dyaw, jump_y, jump_yaw, nodes_dy=None, flange_
                         for s in cell_slopes(np.swapaxes(f, 1, 2), dy, np.swapaxes(jy, 1, 2),
                                              ex))
     fp_next, fp_prev = cell_slopes(f, dyaw, jp)
-    out = np.empty(f.shape + (_N_NODE,))
+    out = np.empty((*f.shape, _N_NODE))
     out[..., K_VALUE] = f
     out[..., K_DY] = fy_next
     out[..., K_DY + 1] = fy_prev
@@ -1197,6 +1222,7 @@ class ContactTable:
 
     @property
     def data(self):
+        """The look-up kernel's table array (:func:`hermite_table_data`), built on first use."""
         if self._data is None:
             self._data = hermite_table_data(self.nodes, self.dy, self.dyaw, self.jump_y,
                                             self.jump_yaw, self.nodes_dy,

@@ -61,9 +61,16 @@ from ._jit import njit
 from .constants import POISSON, SHEAR_MODULUS
 
 __all__ = [
-    'DEFAULT_REFERENCE_SPEED_MIN', 'creepages', 'friction_coefficient_falling',
-    'polach_creep_force', 'kalker_she_creep_force', 'linear_creep_coefficients',
-    'POLACH_DRY', 'POLACH_WET', 'creep_force', 'CREEP_FORCE_LAWS',
+    'CREEP_FORCE_LAWS',
+    'DEFAULT_REFERENCE_SPEED_MIN',
+    'POLACH_DRY',
+    'POLACH_WET',
+    'creep_force',
+    'creepages',
+    'friction_coefficient_falling',
+    'kalker_she_creep_force',
+    'linear_creep_coefficients',
+    'polach_creep_force',
 ]
 
 #: v_min of the creepage regularisation, m/s (see module notes).

@@ -1,5 +1,6 @@
-"""Time integration of the multibody model (paper section 4.3): the step kernels and the
-stepper objects.
+"""Time integration of the multibody model (paper section 4.3).
+
+The step kernels and the stepper objects.
 
 One kernel solves Eq. (4) for a step (:func:`semi_implicit_step`: the linearly implicit Euler
 step, with :func:`_velocity_update`); two steppers use it:
@@ -49,8 +50,13 @@ from .model import (
 )
 from .plant import plant_after_step, plant_before_step
 
-__all__ = ['FixedStepIntegrator', 'AdaptiveIntegrator', 'run_fixed_steps',
-           'semi_implicit_step', 'extrapolated_step']
+__all__ = [
+    'AdaptiveIntegrator',
+    'FixedStepIntegrator',
+    'extrapolated_step',
+    'run_fixed_steps',
+    'semi_implicit_step',
+]
 
 # projected Gauss-Seidel sweeps of the brakes' friction problem (coupled only through the
 # frame: a few sweeps converge to round-off for two or four wheelsets)
@@ -234,10 +240,12 @@ def _velocity_update(h, model, commands, state, work):
 
 @njit
 def _creep_over_limit(model, state, D):
-    """True if the creep force the step applied, ``-D u_new`` per wheelset (D at the start of
-    the step), exceeds friction: along x beyond ``sum mu N`` of the wheelset's contacts, or
-    about the axle beyond ``sum mu N r`` (the contacts' normal loads and radii of the
-    assembly, ``state.out``; flanges at their side's tread radius bound above by the largest).
+    """Return True if the creep force the step applied exceeds friction.
+
+    The creep force is ``-D u_new`` per wheelset (D at the start of the step); it exceeds
+    friction along x beyond ``sum mu N`` of the wheelset's contacts, or about the axle beyond
+    ``sum mu N r`` (the contacts' normal loads and radii of the assembly, ``state.out``;
+    flanges at their side's tread radius bound above by the largest).
     """
     u, out = state.u, state.out
     nw = model.wheelset_parent.shape[0]
@@ -260,7 +268,7 @@ def _creep_over_limit(model, state, D):
 
 @njit
 def _work_sharing(work, D, Q):
-    """A Work that shares work's arrays except the secant damping D and the forces Q."""
+    """Return a Work that shares work's arrays except the secant damping D and the forces Q."""
     return Work(work.M, D, work.K, Q, work.C, work.Qd, work.Bq, work.nmap, work.R, work.Ra,
                 work.E, work.Gb, work.gdr, work.omega, work.omega_a, work.vals, work.dz,
                 work.dphi, work.vec, work.jac, work.S, work.result)
@@ -347,11 +355,12 @@ def semi_implicit_step(h, model, commands, state, work):
 
 @njit
 def extrapolated_step(h, model, commands, state, work):
-    """One fixed step of length h, second order: Richardson extrapolation of the semi-implicit
-    step, ``2 y(h/2 + h/2) - y(h)`` (the first extrapolated column of Deuflhard's linearly
-    implicit Euler extrapolation, a Rosenbrock-type method; stiff decay is kept: the stability
-    function tends to 0 for z -> -inf). The step of h and the first step of h/2 start from
-    the same state and share one assembly of Eq. (4).
+    """One fixed step of length h, second order: Richardson extrapolation of the Euler step.
+
+    The semi-implicit step is extrapolated as ``2 y(h/2 + h/2) - y(h)`` (the first extrapolated
+    column of Deuflhard's linearly implicit Euler extrapolation, a Rosenbrock-type method; stiff
+    decay is kept: the stability function tends to 0 for z -> -inf). The step of h and the
+    first step of h/2 start from the same state and share one assembly of Eq. (4).
 
     Where a brake changes between sticking and sliding within the step the two solutions
     are not comparable (the friction torque is non-smooth there) and the two half steps are
@@ -382,8 +391,9 @@ def extrapolated_step(h, model, commands, state, work):
 
 @njit
 def run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time, adhesion):
-    """Run up to ``nsteps`` fixed steps (``order`` 1: semi-implicit Euler, 2: extrapolated)
-    inside compiled code; stop at the first bad status. ``plant`` is the
+    """Run up to ``nsteps`` fixed steps inside compiled code; stop at the first bad status.
+
+    ``order`` 1: semi-implicit Euler, 2: extrapolated. ``plant`` is the
     :class:`~.plant.PlantData` of the brake actuators and speed sensors.
 
     Per-step add-ons are called here, inside the compiled loop, at the marked points; each is
@@ -442,8 +452,9 @@ class FixedStepIntegrator(_Base):
         self.plant = plant      # PlantData (plant.py), run at the loop's add-on points
 
     def step(self, state, commands, time, adhesion):
-        """Advance ``state`` in place by one step from ``time`` (s of the run), with the
-        adhesion hooks' arrays ``adhesion`` (AdhesionData); returns the kernel status code.
+        """Advance ``state`` in place by one step from ``time`` (s of the run).
+
+        ``adhesion``: the adhesion hooks' arrays (AdhesionData). Returns the kernel status code.
 
         Through the same compiled loop as :meth:`run`: one compiled entry point is loaded
         (numba keeps each one's machine code in memory).

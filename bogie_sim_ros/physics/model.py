@@ -65,9 +65,22 @@ from .model_table import (
     geometry_from_params,
 )
 
-__all__ = ['Model', 'ModelData', 'Commands', 'State', 'Work', 'assemble', 'project_dependent',
-           'normal_loads_from_multipliers', 'table_interp', 'track_shift', 'body_rotation',
-           'spring_state', 'copy_state', 'GRAVITY']
+__all__ = [
+    'GRAVITY',
+    'Commands',
+    'Model',
+    'ModelData',
+    'State',
+    'Work',
+    'assemble',
+    'body_rotation',
+    'copy_state',
+    'normal_loads_from_multipliers',
+    'project_dependent',
+    'spring_state',
+    'table_interp',
+    'track_shift',
+]
 
 # --- coordinates of one body -------------------------------------------------------------
 NQB = 6
@@ -301,8 +314,9 @@ def _add_point_force(Q, base, J, F):
 
 @njit(inline='always')
 def body_kinematics(model, q, u, work):
-    """Rotations and angular velocities of every body into ``work`` (R, Ra, E, Gb, gdr,
-    omega, omega_a).
+    """Write the rotations and angular velocities of every body into ``work``.
+
+    The fields R, Ra, E, Gb, gdr, omega, omega_a.
 
     ``Ra`` / ``omega_a`` are those of the frame the body's attachment points move with: for a
     wheelset the non-spinning axle frame ``Rz Rx`` (a suspension does not turn with the
@@ -330,8 +344,9 @@ def body_kinematics(model, q, u, work):
 # ============================================================================ assembly pieces
 @njit(inline='always')
 def body_mass_block(mass, inertia, Gb, M, o):
-    """The 6x6 mass block of one body, ``diag(m, m, m, Gb^T diag(I) Gb)``, into
-    ``M[o:o + 6, o:o + 6]``.
+    """Write the 6x6 mass block of one body into ``M[o:o + 6, o:o + 6]``.
+
+    The block is ``diag(m, m, m, Gb^T diag(I) Gb)``.
 
     Parameters
     ----------
@@ -361,8 +376,9 @@ def body_mass_block(mass, inertia, Gb, M, o):
 
 @njit(inline='always')
 def body_inertia(model, q, u, work):
-    """Mass matrix, gravity and the quadratic velocity vector (Eq. 6) of every body, and the
-    optional yaw restraint to ground.
+    """Mass matrix, gravity and the quadratic velocity vector (Eq. 6) of every body.
+
+    Also the optional yaw restraint to ground.
 
     ``Q_v = -Gb^T (w x I w + I Gdot rates)`` (Eq. 6 in Shabana's Euler-angle form), with the
     body-axis angular velocity ``w = Gb rates``. The yaw restraint (a stiffness k and a damping
@@ -407,8 +423,10 @@ def body_inertia(model, q, u, work):
 
 @njit(inline='always')
 def constraint_rows(base, yaw_slope_x, dz, dphi, C, row):
-    """Rows ``row``, ``row + 1`` of C_q for one wheelset: ``z - Z(eta, yaw)`` and
-    ``roll - Phi(eta, yaw)`` with ``eta = y - y_track(x)``.
+    """Rows ``row``, ``row + 1`` of C_q for one wheelset.
+
+    The constraints ``z - Z(eta, yaw)`` and ``roll - Phi(eta, yaw)`` with
+    ``eta = y - y_track(x)``.
 
     Parameters
     ----------
@@ -463,7 +481,7 @@ def wheelset_constraints(i, model, q, u, work, row):
 
 @njit(inline='always')
 def normal_load_map(vals, yaw, nmap):
-    """The 2x2 map of a wheelset's tread normal loads to its constraint forces on (z, roll).
+    """Write the 2x2 map of a wheelset's tread normal loads to its forces on (z, roll).
 
     Normal loads N_k along the contact normals n_k at the points p_k act on (z, roll) as
     ``[n_z, n . (e_roll x p)]``, ``e_roll = Rz(yaw) e_x``:
@@ -489,8 +507,11 @@ def normal_load_map(vals, yaw, nmap):
 
 @njit
 def loads_from_multipliers(nmap, lam_z, lam_roll):
-    """Tread normal loads (N_left, N_right) in N from the multipliers of the wheelset's two
-    constraints: the solution of ``nmap @ N = -(lam_z, lam_roll)``."""
+    """Return the tread normal loads (N_left, N_right) in N from the constraint multipliers.
+
+    The multipliers of the wheelset's two constraints: the solution of
+    ``nmap @ N = -(lam_z, lam_roll)``.
+    """
     a00, a01, a10, a11 = nmap[0, 0], nmap[0, 1], nmap[1, 0], nmap[1, 1]
     det = a00 * a11 - a01 * a10
     return (-lam_z * a11 + a01 * lam_roll) / det, (-a00 * lam_roll + a10 * lam_z) / det
@@ -498,8 +519,9 @@ def loads_from_multipliers(nmap, lam_z, lam_roll):
 
 @njit(inline='always')
 def brake_generalised_force(i, model, work):
-    """``Bq[i]``: generalised force of a unit torque about wheelset i's axle, with the reaction
-    on its parent body (the frame the brake is mounted on).
+    """``Bq[i]``: generalised force of a unit torque about wheelset i's axle.
+
+    With the reaction on its parent body (the frame the brake is mounted on).
 
     The torque acts along the axle direction ``E[:, 1]`` (the spin axis); on a body with rates
     r its virtual power is ``axle . (E r)``, hence the rows ``E^T axle`` and ``-E_p^T axle``.
@@ -534,9 +556,10 @@ def _contact_frame(vals, slot, E, u_ws, p, nrm, J, wv):
 
 @njit(inline='always')
 def flange_contact(base, mass, zeta, gap, kh, nrm, J, wv, work):
-    """Elastic flange contact: Hertz force ``N = K_H pen^1.5``
-    (:func:`hertz.hertz_force_and_slope`) plus a damper of ``zeta`` times critical for the
-    wheelset mass, along n at the point.
+    """Elastic flange contact: Hertz force ``N = K_H pen^1.5`` plus a damper.
+
+    The force from :func:`hertz.hertz_force_and_slope`, the damper ``zeta`` times critical for
+    the wheelset mass, along n at the point.
 
     The linearised spring and damper ``J^T n n^T J`` (slope ``dN/dpen``) go into the implicit
     K and D: a flange impact is far too stiff for an explicit step (h sqrt(k/m) reaches 3 at
@@ -648,9 +671,10 @@ def creep_contact(P, base, V, normal, mech_vals, mu, fall_A, fall_B, nrm, E, ome
 @njit(inline='always')
 def wheelset_contacts(i, model, q, u, tread_normal_loads, friction_coefficient,
                       falling_friction, work, out):
-    """The four contacts of wheelset i: treads (rigid constraint, normal load of the previous
-    step, creep) and flanges (elastic, :func:`flange_contact`, and creep); outputs into
-    ``out[i]``.
+    """Assemble the four contacts of wheelset i; outputs into ``out[i]``.
+
+    Treads (rigid constraint, normal load of the previous step, creep) and flanges (elastic,
+    :func:`flange_contact`, and creep).
 
     Parameters
     ----------
@@ -750,8 +774,9 @@ def spring_state(k, model, q, u, Ra, omega_a, pa, pb, deflection, rate):
 
 @njit(inline='always')
 def spring_damper(k, model, q, u, work):
-    """Generalised forces of spring-damper element k (section 5.1's primary spring, or any
-    suspension element between two bodies): explicit in the step.
+    """Generalised forces of spring-damper element k: explicit in the step.
+
+    Section 5.1's primary spring, or any suspension element between two bodies.
 
     A wheelset's attachment does not spin with the wheel: the spin column of its point
     Jacobian is zero.
@@ -799,8 +824,9 @@ def _zero_work(work):
 
 @njit
 def assemble(model, commands, state, work):
-    """Assemble Eq. (4) at (q, u) into ``work``: mass matrix, forces, secant creep damping,
-    flange stiffness, constraints.
+    """Assemble Eq. (4) at (q, u) into ``work``.
+
+    Mass matrix, forces, secant creep damping, flange stiffness, constraints.
 
     The creep forces use ``state.tread_normal_loads`` (previous step). ``work.D`` is the
     secant damping: the creep forces are ``-D @ u`` exactly at this state, which the
@@ -959,14 +985,16 @@ def project_dependent(q, u, model):
 
 @njit
 def copy_state(state):
-    """A copy of a :class:`State` (new arrays)."""
+    """Return a copy of a :class:`State` (new arrays)."""
     return State(state.q.copy(), state.u.copy(), state.tread_normal_loads.copy(),
                  state.out.copy())
 
 
 def constraint_count(nw: int, pitch_constrained: bool) -> int:
-    """Number of rows of C_q of the paper's models: two contact constraints per wheelset
-    (+1 frame pitch)."""
+    """Return the number of rows of C_q of the paper's models.
+
+    Two contact constraints per wheelset (+1 frame pitch).
+    """
     return 2 * nw + (1 if pitch_constrained else 0)
 
 
@@ -1002,8 +1030,10 @@ def choose_dependent_coordinates(Cq: np.ndarray, tol: float = 1e-8):
 
 # ============================================================================ the Python model
 class _Topology:
-    """Bodies, wheelsets and spring-damper elements of a model, in Python lists (built by
-    :func:`paper_topology` or :func:`vehicle_topology`, packed by :class:`Model`)."""
+    """Bodies, wheelsets and spring-damper elements of a model, in Python lists.
+
+    Built by :func:`paper_topology` or :func:`vehicle_topology`, packed by :class:`Model`.
+    """
 
     def __init__(self):
         self.bodies = []     # (name, mass, inertia[3], pitch_fixed, yaw_k, yaw_c, x0, z0)
@@ -1033,8 +1063,11 @@ def _primary_springs(topo, p, nw, frame, xoff, preload):
 
 
 def paper_topology(p: dict) -> _Topology:
-    """The paper's models (section 5.1: one wheelset and a sprung mass with its pitch
-    constrained; section 5.2: two wheelsets in a rigid frame)."""
+    """Return the topology of the paper's models.
+
+    Section 5.1: one wheelset and a sprung mass with its pitch constrained; section 5.2: two
+    wheelsets in a rigid frame.
+    """
     nw = 1 if p['model'] == 'single_wheelset' else 2
     topo = _Topology()
     xoff = [0.0] if nw == 1 else [0.5 * p['wheelbase'], -0.5 * p['wheelbase']]
@@ -1057,8 +1090,10 @@ def _suspension(p: dict, prefix: str):
 
 
 def vehicle_topology(p: dict) -> _Topology:
-    """A four-axle vehicle: car body, two bogie frames (bogie 0 leading), four wheelsets
-    (0-3 from the front), all pitch free, centres of mass at their heights above the rail.
+    """Return the topology of a four-axle vehicle.
+
+    Car body, two bogie frames (bogie 0 leading), four wheelsets (0-3 from the front), all
+    pitch free, centres of mass at their heights above the rail.
 
     Coordinates: z = 0 is the axle height of a centred wheelset (rail top at ``-r0``); x = 0 is
     the vehicle centre at t = 0. Primary suspension: one spring-damper each side of each
@@ -1123,8 +1158,9 @@ def _scalar_constants(p: dict) -> np.ndarray:
 
 
 class Model:
-    """The assembled multibody model: :class:`ModelData` (constants, topology, contact
-    table) and the initial state.
+    """The assembled multibody model.
+
+    :class:`ModelData` (constants, topology, contact table) and the initial state.
 
     Attributes
     ----------
@@ -1171,16 +1207,18 @@ class Model:
         self.error_scale = (np.full(self.n_coords, 1e-4), np.full(self.n_coords, 1e-3))
 
     @property
-    def P(self) -> np.ndarray:
+    def P(self) -> np.ndarray:  # noqa: N802 - ModelData.P (layout P_*): public
         """Scalar constants (layout ``P_*``)."""
         return self.data.P
 
     @property
     def table_meta(self) -> np.ndarray:
+        """The model table's grid description (``ModelData.table_meta``)."""
         return self.data.table_meta
 
     @property
     def table_data(self) -> np.ndarray:
+        """The model table's node values (``ModelData.table_data``)."""
         return self.data.table_data
 
     @property
@@ -1191,6 +1229,7 @@ class Model:
         return self._geometry
 
     def body_index(self, name: str) -> int:
+        """Return the index of the body called ``name`` (see ``body_names``)."""
         return self.body_names.index(name)
 
     def new_work(self) -> Work:
@@ -1206,6 +1245,7 @@ class Model:
                     S=np.zeros((3, 6)), result=np.zeros(R_SIZE))
 
     def new_commands(self) -> Commands:
+        """Return new :class:`Commands`: all zero (mu is set per step), the global falling law."""
         nw = self.nw
         falling = np.empty((nw, 2, 2))
         falling[:, :, 0] = self.data.P[P_FALLA]     # the global law; zones may change it
@@ -1215,7 +1255,7 @@ class Model:
                         falling_friction=falling)
 
     def initial_state(self, speed: float) -> State:
-        """Static equilibrium, rolling freely at ``speed`` (m/s) on the track centreline."""
+        """Return the static equilibrium, rolling freely at ``speed`` (m/s) on the centreline."""
         nw, n = self.nw, self.n_coords
         d = self.data
         q = np.zeros(n)

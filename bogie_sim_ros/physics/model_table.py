@@ -26,9 +26,24 @@ from .errors import ConfigError
 from .hertz import hertz_coefficients, hertz_stiffness
 from .kalker import kalker_coefficients
 
-__all__ = ['build_model_table', 'SLOT_POINT', 'SLOT_NORMAL', 'SLOT_RADIUS', 'SLOT_ANGLE',
-           'SLOT_MECH', 'SLOT_GAP', 'M_CA', 'M_CB', 'M_C11', 'M_C22', 'M_C23', 'M_KH',
-           'N_MODEL_FIELDS', 'POISSON', 'YOUNG_MODULUS']
+__all__ = [
+    'M_C11',
+    'M_C22',
+    'M_C23',
+    'M_CA',
+    'M_CB',
+    'M_KH',
+    'N_MODEL_FIELDS',
+    'POISSON',
+    'SLOT_ANGLE',
+    'SLOT_GAP',
+    'SLOT_MECH',
+    'SLOT_NORMAL',
+    'SLOT_POINT',
+    'SLOT_RADIUS',
+    'YOUNG_MODULUS',
+    'build_model_table',
+]
 
 YOUNG_MODULUS = 2.1e11   # Pa, steel (hertz.py default)
 POISSON = 0.3            # steel
@@ -76,7 +91,7 @@ assert _SLOT_BASE[3] + 9 == SLOT_MECH[0] and SLOT_MECH[1] + N_MECH == cg.F_Z
 
 def _compact(nodes, mech):
     """Model-layout node array (N_MODEL_FIELDS, n_y, n_yaw) from geometry and mechanics."""
-    out = np.empty((N_MODEL_FIELDS,) + nodes.shape[1:])
+    out = np.empty((N_MODEL_FIELDS, *nodes.shape[1:]))
     for s in range(4):
         for k, src in enumerate(_SLOT_SOURCE[s]):
             out[_SLOT_BASE[s] + k] = nodes[src]
@@ -164,7 +179,7 @@ def _mechanics(nodes):
 
 
 def geometry_from_params(params):
-    """The :class:`contact_geometry.WheelsetGeometry` of a parameter dict."""
+    """Return the :class:`contact_geometry.WheelsetGeometry` of a parameter dict."""
     wheel = params['wheel_profile']
     conicity = params['conicity']
     if wheel == 'paper_profile':
@@ -180,10 +195,12 @@ _DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data')
 
 
 def _cache_key(params, grid):
-    """Hash of what the model table depends on: geometry parameters, the content of profile
-    files, the grid, the shipped profile data and the source of this module and of every module
-    it imports, recursively (cache.source_digest: a code change, a moved or a new module never
-    reuses a stale table)."""
+    """Return the hash of what the model table depends on.
+
+    Geometry parameters, the content of profile files, the grid, the shipped profile data and
+    the source of this module and of every module it imports, recursively
+    (cache.source_digest: a code change, a moved or a new module never reuses a stale table).
+    """
     h = hashlib.sha256(repr((tuple(params[k] for k in _GEOMETRY_KEYS), grid,
                              cg._TABLE_VERSION)).encode())
     for key in ('wheel_profile', 'rail_profile'):
@@ -264,7 +281,7 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
 
 
 def _load_entry(path, n_y, n_yaw):
-    """The cached model table at ``path`` with ``data`` memory-mapped, or None.
+    """Return the cached model table at ``path`` with ``data`` memory-mapped, or None.
 
     Memory-mapped (cache.load_arrays): the table is ~85 MB for S1002 (65 fields on 301 x 33
     nodes), and a run touches the pages of the cells it passes through only, so they alone
