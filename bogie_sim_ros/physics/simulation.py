@@ -18,7 +18,7 @@ import numpy as np
 from . import model as mdl
 from .adhesion import RailAdhesion, adhesion_after_step, adhesion_before_step
 from .errors import ConfigError, SimulationError
-from .integrator import AdaptiveIntegrator, FixedStepIntegrator, run_fixed_steps
+from .integrator import AdaptiveIntegrator, FixedStepIntegrator, run_fixed_steps_bound
 from .model import Model, copy_state
 from .params import load_params_file, resolve_params, validate_value
 from .plant import Plant
@@ -127,9 +127,9 @@ class Simulation(CommandSetters, StateAccess):
         for _ in range(3):
             s = copy_state(self.state)
             s.tread_normal_loads[:] = loads
-            run_fixed_steps(1, 1, 1e-9, self.model.data, self.commands, s,
-                            self._integrator.work, self.plant.data, 0.0,
-                            self.adhesion.data_off)
+            run_fixed_steps_bound(1, 1, 1e-9, self.model.data, self.commands, s,
+                                  self._integrator.work, self.plant.data, 0.0,
+                                  self.adhesion.data_off)
             loads[:] = s.tread_normal_loads
         self.state.tread_normal_loads[:] = loads
         self.state.out[:] = s.out
