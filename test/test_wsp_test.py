@@ -473,9 +473,15 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
 
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [os.path.join(HERE, '..'), os.environ.get('PYTHONPATH', '')]))
-    cmd = [sys.executable, '-m', 'bogie_sim_ros.cli', 'wsp-test', TORQUE, '--controller',
-           'none', '--runs', '200', '--jobs', '2', '--set', 'friction_coefficient=0.05',
-           '--report', str(tmp_path / 'rep'), '--json', str(tmp_path / 'c.json')]
+    args = ['wsp-test', TORQUE, '--controller', 'none', '--runs', '200', '--jobs', '2',
+            '--set', 'friction_coefficient=0.05',
+            '--report', str(tmp_path / 'rep'), '--json', str(tmp_path / 'c.json')]
+    # SIGINT at its default, as in a terminal: a test runner started without job control
+    # (nohup, `cmd &` in a script) passes SIGINT on ignored, and the campaign keeps it so
+    cmd = [sys.executable, '-c',
+           'import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); '
+           f'sys.argv = ["bogie_sim", *{args!r}]; '
+           'runpy.run_module("bogie_sim_ros.cli", run_name="__main__")']
     proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True)
     try:

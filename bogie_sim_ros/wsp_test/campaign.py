@@ -86,15 +86,17 @@ class _Progress:
 def _sigint_as_flag():
     """Turn Ctrl-C into an event the run loop polls, for the duration of the block.
 
-    Python raises KeyboardInterrupt wherever the main thread is when the signal lands; inside
+    Python raises KeyboardInterrupt wherever the main thread is when the signal lands: inside
     concurrent.futures' own locks (a ``wait`` holding the futures' conditions, a ``submit``
-    starting workers) it can leave the pool's manager thread blocked, and the campaign then
-    ignored the first Ctrl-C (seen once under load; CPython issue 125886 describes the family).
-    A flag checked between waits stops the pool at a point where its state is whole. Outside
-    the main thread no handler can be installed: the event is never set there.
+    starting workers) it can leave the pool's manager thread blocked, and inside a finalizer it
+    is printed and dropped (CPython issue 125886 describes the family). A flag checked between
+    waits stops the pool at a point where its state is whole. Outside
+    the main thread no handler can be installed, and a process started with SIGINT ignored
+    (``nohup``, a job without job control) keeps ignoring it: the event is never set there.
     """
     stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
         yield stop
         return
     previous = signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
