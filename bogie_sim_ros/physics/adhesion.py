@@ -66,12 +66,12 @@ wheel deposits only on rail it has already covered, so it never sees its own cle
 axles behind see all of it, read at most two cells (0.1 m) ahead of their contact. The last
 cell of a zone is read as uncleaned (it has no successor inside the zone).
 """
-from collections import namedtuple
 import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import JIT_ENABLED, njit
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
 from .errors import ConfigError
 from .params import RAILS
 
@@ -308,7 +308,7 @@ def stored_energy(energy):
     return total
 
 
-AdhesionData = namedtuple('AdhesionData', [
+ADHESION_DATA_FIELDS = (
     'enabled',          # (1,) 1.0: the hooks run; 0.0: they leave commands and memory alone
     'base_mu',          # (nw,) clean friction coefficient per wheelset (friction_coefficient)
     'clean_fall',       # (2,) fall_A, fall_B of the clean characteristic
@@ -318,8 +318,22 @@ AdhesionData = namedtuple('AdhesionData', [
     'energy',           # (n_cells + 2,) rail memory, J per cell (+ outside left, right)
     'cleaning_energy',  # (1,) E_c, J/m (0 = off)
     'x_from',           # (nw, 2) scratch: contacts' x at the start of the step
-])
-AdhesionData.__doc__ = 'The arrays of the adhesion hooks of the step loop (RailAdhesion.data).'
+)
+_ADHESION_DATA_DOC = 'The arrays of the adhesion hooks of the step loop (RailAdhesion.data).'
+if JIT_ENABLED:   # a bundle of arrays (bundle.py: one reference count per call, not 9)
+    class AdhesionDataType(BundleType):
+        """numba type of :class:`AdhesionData`."""
+
+    class AdhesionData(ArrayBundle):
+        """Arrays of the adhesion hooks of the step loop (ADHESION_DATA_FIELDS)."""
+
+    @njit
+    def _new_adhesion_data(*arrays):
+        return AdhesionData(*arrays)
+
+    define_bundle(AdhesionData, AdhesionDataType, ADHESION_DATA_FIELDS, _new_adhesion_data)
+else:
+    AdhesionData = namedtuple_bundle('AdhesionData', ADHESION_DATA_FIELDS, _ADHESION_DATA_DOC)
 
 
 @njit

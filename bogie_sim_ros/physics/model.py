@@ -20,7 +20,7 @@ constraints on the dependent coordinates, ``z - Z(y, yaw) = 0`` and ``roll - Phi
 whose multipliers are mapped to the left and right normal loads. A body may have its pitch
 removed by a constraint (the paper's section 5.1 sprung mass).
 
-A model is a topology plus parameters, packed in :class:`ModelData` (a namedtuple of arrays
+A model is a topology plus parameters, packed in :class:`ModelData` (a bundle of arrays
 that the numba kernels take as one argument):
 
 * a loop over bodies: inertia, gravity, Eq. 6 (:func:`body_inertia`), an optional yaw restraint
@@ -42,7 +42,8 @@ import math
 import numpy as np
 
 from . import contact_geometry as cg
-from ._jit import njit
+from ._jit import JIT_ENABLED, njit
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
 from .constants import GRAVITY, SHEAR_MODULUS
 from .creep import creepages, kalker_she_creep_force, polach_creep_force
 from .hertz import hertz_force_and_slope, semi_axes_from_coefficients
@@ -103,7 +104,7 @@ P_FLZETA = 12        # flange contact damping ratio
 P_XORIGIN = 13       # x of wheelset 0 at t = 0: origin of the track coordinate, m
 P_SIZE = 14
 
-ModelData = namedtuple('ModelData', [
+MODEL_DATA_FIELDS = (
     'P',                    # (P_SIZE,) scalar constants, layout P_*
     'body_mass',            # (nb,) kg; bodies 0..nw-1 are the wheelsets
     'body_inertia',         # (nb, 3) principal moments Ixx, Iyy, Izz, kg m^2
@@ -119,17 +120,15 @@ ModelData = namedtuple('ModelData', [
     'spring_offset',        # (ns, 3) deflection at t = 0 (zero force beyond the preload), m
     'table_meta',           # (6,) y0, dy, n_y, yaw0, dyaw, n_yaw of the contact table
     'table_data',           # flat contact table, N_MODEL_FIELDS fields (model_table.py)
-])
-ModelData.__doc__ = 'Topology and constants of a model, in arrays (see the field comments).'
+)
 
-Commands = namedtuple('Commands', [
+COMMANDS_FIELDS = (
     'brake_torque',          # (nw,) brake torque limit, N m, >= 0 (a friction torque)
     'traction_torque',       # (nw,) signed, N m, positive drives forward
     'lateral_force',         # (nw,) external lateral force on the wheelset, N
     'friction_coefficient',  # (nw, 2) wheel-rail mu0 per contact (left, right)
     'falling_friction',      # (nw, 2, 2) Polach falling law A (1), B (s/m) per contact
-])
-Commands.__doc__ = 'Inputs of a step (arrays, changed in place between steps).'
+)
 
 State = namedtuple('State', [
     'q',                    # (n,) generalised coordinates, NQB per body
@@ -139,7 +138,7 @@ State = namedtuple('State', [
 ])
 State.__doc__ = 'The integrated state and the outputs of the last step.'
 
-Work = namedtuple('Work', [
+WORK_FIELDS = (
     'M', 'D', 'K',          # (n, n) mass, secant damping, flange stiffness
     'Q',                    # (n,) generalised forces
     'C', 'Qd',              # (m, n) constraint Jacobian C_q, (m,) Q_d
@@ -151,8 +150,51 @@ Work = namedtuple('Work', [
     'vals', 'dz', 'dphi',   # (nw, N_MODEL_FIELDS), (nw, 5), (nw, 5) contact table look-up
     'vec', 'jac', 'S',      # scratch: (8, 3) vectors, (3, 6) point Jacobian, (3, 6) creep map
     'result',               # scratch: (R_SIZE,) result of one contact
-])
-Work.__doc__ = 'Preallocated storage of one assembly of Eq. (4).'
+)
+
+# --- the bundles: ModelData and Work are the arrays a kernel takes as one argument (a numba
+# StructRef when compiled, a namedtuple without numba; bundle.py says why)
+_MODEL_DATA_DOC = 'Topology and constants of a model, in arrays (see MODEL_DATA_FIELDS).'
+_COMMANDS_DOC = 'Inputs of a step (arrays, changed in place between steps; see COMMANDS_FIELDS).'
+_WORK_DOC = 'Preallocated storage of one assembly of Eq. (4) (see WORK_FIELDS).'
+if JIT_ENABLED:
+    class ModelDataType(BundleType):
+        """numba type of :class:`ModelData`."""
+
+    class ModelData(ArrayBundle):
+        """Topology and constants of a model, in arrays (MODEL_DATA_FIELDS)."""
+
+    class WorkType(BundleType):
+        """numba type of :class:`Work`."""
+
+    class Work(ArrayBundle):
+        """Preallocated storage of one assembly of Eq. (4) (WORK_FIELDS)."""
+
+    class CommandsType(BundleType):
+        """numba type of :class:`Commands`."""
+
+    class Commands(ArrayBundle):
+        """Inputs of a step, changed in place between steps (COMMANDS_FIELDS)."""
+
+    @njit
+    def _new_commands(*arrays):
+        return Commands(*arrays)
+
+    @njit
+    def _new_model_data(*arrays):
+        return ModelData(*arrays)
+
+    @njit
+    def _new_work(*arrays):
+        return Work(*arrays)
+
+    define_bundle(ModelData, ModelDataType, MODEL_DATA_FIELDS, _new_model_data)
+    define_bundle(Work, WorkType, WORK_FIELDS, _new_work)
+    define_bundle(Commands, CommandsType, COMMANDS_FIELDS, _new_commands)
+else:
+    Commands = namedtuple_bundle('Commands', COMMANDS_FIELDS, _COMMANDS_DOC)
+    ModelData = namedtuple_bundle('ModelData', MODEL_DATA_FIELDS, _MODEL_DATA_DOC)
+    Work = namedtuple_bundle('Work', WORK_FIELDS, _WORK_DOC)
 
 # --- contact table fields: see model_table.py (geometry fields of contact_geometry.py plus
 # the Hertz / Kalker fields per contact slot: 0 left tread, 1 right tread, 2/3 flanges)

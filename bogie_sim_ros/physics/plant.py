@@ -3,31 +3,45 @@
 The brake actuator (brake_actuator.py) and the tooth-wheel speed sensor (speed_sensor.py),
 bundled for the compiled step loop.
 
-:class:`PlantData` is a namedtuple of arrays handed to ``integrator.run_fixed_steps``, which
-calls :func:`plant_before_step` before each step (demand and valves -> cylinder pressure ->
+:class:`PlantData` is a bundle of arrays (bundle.py) handed to ``integrator.run_fixed_steps``,
+which calls :func:`plant_before_step` before each step (demand and valves -> cylinder pressure ->
 brake torque into the step's brake command, for the pneumatic wheelsets only) and
 :func:`plant_after_step` after it (edges of the tooth wheels from the spin angles, samples).
 :class:`Plant` is the Python side: parameters, commands with their checks, outputs.
 """
-from collections import namedtuple
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import JIT_ENABLED, njit
 from .brake_actuator import S_AIR, S_PRESSURE, BrakeActuators, actuator_step
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
 from .speed_sensor import S_COUNT, S_OMEGA, SpeedSensors, sensor_step
 
 __all__ = ['Plant', 'PlantData', 'plant_after_step', 'plant_before_step']
 
-PlantData = namedtuple('PlantData', [
+PLANT_DATA_FIELDS = (
     'AP', 'AS', 'demand', 'hold', 'dump', 'demand_line', 'valve_line',   # brake_actuator
     'SP', 'SS', 'edges',                                                 # speed_sensor
     'speed_index',    # (nw,) int: index of wheelset i's forward speed in u
     'spin_index',     # (nw,) int: index of wheelset i's spin angle in q
     'theta_before',   # (nw,) spin angles at the start of the step, rad
     'clock',          # (1,) local time of the plant, s (advanced by h per step)
-])
-PlantData.__doc__ = 'Arrays of the brake actuators and speed sensors (see plant.py).'
+)
+_PLANT_DATA_DOC = 'Arrays of the brake actuators and speed sensors (see plant.py).'
+if JIT_ENABLED:   # a bundle of arrays (bundle.py: one reference count per call, not 14)
+    class PlantDataType(BundleType):
+        """numba type of :class:`PlantData`."""
+
+    class PlantData(ArrayBundle):
+        """Arrays of the brake actuators and speed sensors (PLANT_DATA_FIELDS)."""
+
+    @njit
+    def _new_plant_data(*arrays):
+        return PlantData(*arrays)
+
+    define_bundle(PlantData, PlantDataType, PLANT_DATA_FIELDS, _new_plant_data)
+else:
+    PlantData = namedtuple_bundle('PlantData', PLANT_DATA_FIELDS, _PLANT_DATA_DOC)
 
 
 @njit
