@@ -53,7 +53,9 @@ from .plant import plant_after_step, plant_before_step
 __all__ = [
     'AdaptiveIntegrator',
     'FixedStepIntegrator',
+    'bind_step_args',
     'extrapolated_step',
+    'run_bound',
     'run_fixed_steps',
     'run_fixed_steps_bound',
     'semi_implicit_step',
@@ -434,8 +436,9 @@ def run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time,
 
 # --- the step loop called from Python ---------------------------------------------------------
 # numba resolves the type of every argument at every call from Python: for the ~70 arrays of
-# the namedtuples of run_fixed_steps that costs 12 us (measured: a compiled no-op taking
-# them, 3 us of which unboxing), against a step of 20-25 us. The arrays of a run are the
+# run_fixed_steps, when its bundles were namedtuples, that cost 12 us (measured: a compiled
+# no-op taking them, 3 us of which unboxing), against a step of 20-25 us; State is still a
+# namedtuple, and typing six arguments is not free. The arrays of a run are the
 # same from step to step (changed in place), so they are bound once into one structure
 # (a numba StructRef: what numba unboxes of it per call is one pointer, 0.7 us) and
 # run_fixed_steps is called on them from compiled code: the same kernel, the same arrays.
@@ -464,6 +467,29 @@ if JIT_ENABLED:
                                args.work, args.plant, time, args.adhesion)
 
 
+def bind_step_args(model, commands, state, work, plant, adhesion):
+    """Bind the arrays of a run once, for :func:`run_bound`.
+
+    Compiled: one StructRef (what numba unboxes per call is one pointer). Without numba the
+    arrays are passed on as they are.
+    """
+    if not JIT_ENABLED:
+        return (model, commands, state, work, plant, adhesion)
+    return _bind_step_args(model, commands, state, work, plant, adhesion)
+
+
+def run_bound(nsteps, order, h, args, time):
+    """Call :func:`run_fixed_steps` on arrays bound by :func:`bind_step_args`.
+
+    Returns (steps done, status of the last step).
+    """
+    if not JIT_ENABLED:
+        model, commands, state, work, plant, adhesion = args
+        return run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time,
+                               adhesion)
+    return _run_bound(int(nsteps), int(order), float(h), args, float(time))
+
+
 def run_fixed_steps_bound(nsteps, order, h, model, commands, state, work, plant, time,
                           adhesion):
     """Call :func:`run_fixed_steps` from Python through the bound entry point.
@@ -471,11 +497,8 @@ def run_fixed_steps_bound(nsteps, order, h, model, commands, state, work, plant,
     The one the fixed-step integrator uses: one compiled entry point is loaded, not two
     (each holds its own copy of the machine code).
     """
-    if not JIT_ENABLED:
-        return run_fixed_steps(nsteps, order, h, model, commands, state, work, plant, time,
-                               adhesion)
-    args = _bind_step_args(model, commands, state, work, plant, adhesion)
-    return _run_bound(int(nsteps), int(order), float(h), args, float(time))
+    return run_bound(nsteps, order, h,
+                     bind_step_args(model, commands, state, work, plant, adhesion), time)
 
 
 class _Base:
@@ -501,16 +524,13 @@ class FixedStepIntegrator(_Base):
 
     def _run(self, nsteps, state, commands, time, adhesion):
         """run_fixed_steps on these arrays, bound once per (state, commands, adhesion)."""
-        if not JIT_ENABLED:
-            return run_fixed_steps(nsteps, self.order, self.dt, self.model.data, commands,
-                                   state, self.work, self.plant, time, adhesion)
         b = self._bound
         if b is None or b[0] is not state or b[1] is not commands or b[2] is not adhesion:
-            # namedtuples are immutable: the same objects hold the same arrays
+            # the bundles are immutable: the same objects hold the same arrays
             b = self._bound = (state, commands, adhesion,
-                               _bind_step_args(self.model.data, commands, state, self.work,
-                                               self.plant, adhesion))
-        return _run_bound(int(nsteps), self.order, self.dt, b[3], float(time))
+                               bind_step_args(self.model.data, commands, state, self.work,
+                                              self.plant, adhesion))
+        return run_bound(nsteps, self.order, self.dt, b[3], time)
 
     def step(self, state, commands, time, adhesion):
         """Advance ``state`` in place by one step from ``time`` (s of the run).
