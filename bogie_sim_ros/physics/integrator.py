@@ -317,10 +317,11 @@ def _creep_limited_update(h, model, commands, state, work):
         assemble(model, commands, trial, scratch)
         # forces of the start of the step with the creep term -D_0 u_0 swapped for -D_k u_0
         # (the solve then applies -D_k u_new)
+        D_k, D_0, Q_0, u_0 = scratch.D, work.D, work.Q, start.u
         for r_ in range(n):
-            acc = work.Q[r_]
+            acc = Q_0[r_]
             for c_ in range(n):
-                acc -= (scratch.D[r_, c_] - work.D[r_, c_]) * start.u[c_]
+                acc -= (D_k[r_, c_] - D_0[r_, c_]) * u_0[c_]
             Q2[r_] = acc
         state.q[:] = start.q
         state.u[:] = start.u

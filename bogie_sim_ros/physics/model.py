@@ -365,22 +365,25 @@ def body_kinematics(model, q, u, work):
     wheel), for any other body its own rotation.
     """
     nw = model.wheelset_parent.shape[0]
+    # fields read once: a bundle's field read in a loop is a load through its pointer (and a
+    # reference count) that the compiler cannot hoist past the loop's stores
+    R, Ra, omega, omega_a = work.R, work.Ra, work.omega, work.omega_a
     for b in range(model.body_mass.shape[0]):
         base = NQB * b
         rates = u[base + 3:base + 6]
-        body_rotation(q[base + IROLL], q[base + ISPIN], q[base + IYAW], work.R[b], work.Ra[b],
+        body_rotation(q[base + IROLL], q[base + ISPIN], q[base + IYAW], R[b], Ra[b],
                       work.E[b], work.Gb[b], work.gdr[b], rates)
         E = work.E[b]
         for k in range(3):
-            work.omega[b, k] = E[k, 0] * rates[0] + E[k, 1] * rates[1] + E[k, 2] * rates[2]
+            omega[b, k] = E[k, 0] * rates[0] + E[k, 1] * rates[1] + E[k, 2] * rates[2]
             if b < nw:
-                work.omega_a[b, k] = E[k, 0] * rates[0] + E[k, 2] * rates[2]
+                omega_a[b, k] = E[k, 0] * rates[0] + E[k, 2] * rates[2]
             else:
-                work.omega_a[b, k] = work.omega[b, k]
+                omega_a[b, k] = omega[b, k]
         if b >= nw:
             for r_ in range(3):
                 for c_ in range(3):
-                    work.Ra[b, r_, c_] = work.R[b, r_, c_]
+                    Ra[b, r_, c_] = R[b, r_, c_]
 
 
 # ============================================================================ assembly pieces
@@ -573,10 +576,10 @@ def brake_generalised_force(i, model, work):
     pbase = NQB * parent
     E = work.E[i]
     Ep = work.E[parent]
+    Bq = work.Bq
     for j in range(3):
-        work.Bq[i, base + 3 + j] = E[0, j] * E[0, 1] + E[1, j] * E[1, 1] + E[2, j] * E[2, 1]
-        work.Bq[i, pbase + 3 + j] = -(Ep[0, j] * E[0, 1] + Ep[1, j] * E[1, 1]
-                                      + Ep[2, j] * E[2, 1])
+        Bq[i, base + 3 + j] = E[0, j] * E[0, 1] + E[1, j] * E[1, 1] + E[2, j] * E[2, 1]
+        Bq[i, pbase + 3 + j] = -(Ep[0, j] * E[0, 1] + Ep[1, j] * E[1, 1] + Ep[2, j] * E[2, 1])
 
 
 @njit(inline='always')
@@ -615,12 +618,13 @@ def flange_contact(base, mass, zeta, gap, kh, nrm, J, wv, work):
     normal = force + c_f * approach
     if normal <= 0.0:
         return 0.0
+    K, D = work.K, work.D
     for r_ in range(6):
         gr = J[0, r_] * nrm[0] + J[1, r_] * nrm[1] + J[2, r_] * nrm[2]
         for c_ in range(6):
             gc = J[0, c_] * nrm[0] + J[1, c_] * nrm[1] + J[2, c_] * nrm[2]
-            work.K[base + r_, base + c_] += k_eff * gr * gc
-            work.D[base + r_, base + c_] += c_f * gr * gc
+            K[base + r_, base + c_] += k_eff * gr * gc
+            D[base + r_, base + c_] += c_f * gr * gc
     return normal
 
 
@@ -702,11 +706,11 @@ def creep_contact(P, base, V, normal, mech_vals, mu, fall_A, fall_B, nrm, E, ome
         S[2, j] = 0.0
     for j in range(3):
         S[2, 3 + j] = nrm[0] * E[0, j] + nrm[1] * E[1, j] + nrm[2] * E[2, j]
+    D = work.D
     for r_ in range(6):
         for c_ in range(6):
-            work.D[base + r_, base + c_] += (S[0, r_] * kxx * S[0, c_]
-                                             + S[1, r_] * (kyy * S[1, c_] + kysp * S[2, c_])
-                                             ) / v_ref
+            D[base + r_, base + c_] += (S[0, r_] * kxx * S[0, c_]
+                                        + S[1, r_] * (kyy * S[1, c_] + kysp * S[2, c_])) / v_ref
     return xi_x, xi_y, xi_sp
 
 
@@ -797,16 +801,17 @@ def spring_state(k, model, q, u, Ra, omega_a, pa, pb, deflection, rate):
     """
     a = model.spring_body[k, 0]
     b = model.spring_body[k, 1]
+    point, offset = model.spring_point, model.spring_offset
     for r_ in range(3):
         pa[r_] = 0.0
         pb[r_] = 0.0
         for c_ in range(3):
-            pa[r_] += Ra[a, r_, c_] * model.spring_point[k, 0, c_]
-            pb[r_] += Ra[b, r_, c_] * model.spring_point[k, 1, c_]
+            pa[r_] += Ra[a, r_, c_] * point[k, 0, c_]
+            pb[r_] += Ra[b, r_, c_] * point[k, 1, c_]
     oa, ob = omega_a[a], omega_a[b]
     ua, ub = NQB * a, NQB * b
     for r_ in range(3):
-        deflection[r_] = q[ub + r_] + pb[r_] - q[ua + r_] - pa[r_] - model.spring_offset[k, r_]
+        deflection[r_] = q[ub + r_] + pb[r_] - q[ua + r_] - pa[r_] - offset[k, r_]
     rate[0] = (u[ub] + ob[1] * pb[2] - ob[2] * pb[1]) - (u[ua] + oa[1] * pa[2] - oa[2] * pa[1])
     rate[1] = ((u[ub + 1] + ob[2] * pb[0] - ob[0] * pb[2])
                - (u[ua + 1] + oa[2] * pa[0] - oa[0] * pa[2]))
@@ -827,8 +832,9 @@ def spring_damper(k, model, q, u, work):
     pa, pb, d, v, F = work.vec[0], work.vec[1], work.vec[2], work.vec[3], work.vec[4]
     J = work.jac
     spring_state(k, model, q, u, work.Ra, work.omega_a, pa, pb, d, v)
+    stiffness, damping = model.spring_stiffness, model.spring_damping
     for r_ in range(3):
-        F[r_] = model.spring_stiffness[k, r_] * d[r_] + model.spring_damping[k, r_] * v[r_]
+        F[r_] = stiffness[k, r_] * d[r_] + damping[k, r_] * v[r_]
     F[2] -= model.spring_preload[k]
     a = model.spring_body[k, 0]
     b = model.spring_body[k, 1]
@@ -852,21 +858,22 @@ def _zero_work(work):
     # act within a body; the suspension is explicit, in Q): only the blocks are ever written,
     # the rest stays the zero of new_work, so only the blocks are cleared (a four-axle
     # vehicle's 42 x 42 matrices were cleared whole twice a step: 0.62 -> 0.29 us)
-    n = work.M.shape[0]
+    M, D, K, Q, C, Qd, Bq = work.M, work.D, work.K, work.Q, work.C, work.Qd, work.Bq
+    n = M.shape[0]
     for i in range(n):
-        work.Q[i] = 0.0
+        Q[i] = 0.0
         o = NQB * (i // NQB)
         for j in range(o, o + NQB):
-            work.M[i, j] = 0.0
-            work.D[i, j] = 0.0
-            work.K[i, j] = 0.0
-    for i in range(work.C.shape[0]):
-        work.Qd[i] = 0.0
+            M[i, j] = 0.0
+            D[i, j] = 0.0
+            K[i, j] = 0.0
+    for i in range(C.shape[0]):
+        Qd[i] = 0.0
         for j in range(n):
-            work.C[i, j] = 0.0
-    for i in range(work.Bq.shape[0]):
+            C[i, j] = 0.0
+    for i in range(Bq.shape[0]):
         for j in range(n):
-            work.Bq[i, j] = 0.0
+            Bq[i, j] = 0.0
 
 
 @njit
@@ -895,6 +902,7 @@ def assemble(model, commands, state, work):
         ST_OK, or ST_TABLE_RANGE if a wheelset is outside the contact table.
     """
     q, u = state.q, state.u
+    Q, Bq = work.Q, work.Bq
     nw = model.wheelset_parent.shape[0]
     status = ST_OK
     _zero_work(work)
@@ -906,9 +914,10 @@ def assemble(model, commands, state, work):
             status = ST_TABLE_RANGE
         row += 2
         brake_generalised_force(i, model, work)
-        for j in range(work.Q.shape[0]):
-            work.Q[j] += work.Bq[i, j] * commands.traction_torque[i]
-        work.Q[NQB * i + IY] += commands.lateral_force[i]
+        traction = commands.traction_torque[i]
+        for j in range(Q.shape[0]):
+            Q[j] += Bq[i, j] * traction
+        Q[NQB * i + IY] += commands.lateral_force[i]
         wheelset_contacts(i, model, q, u, state.tread_normal_loads,
                           commands.friction_coefficient, commands.falling_friction, work,
                           state.out)
