@@ -12,6 +12,7 @@ from rclpy.utilities import remove_ros_args
 
 from ..physics.errors import ConfigError
 from ..physics.params import read_params_sections
+from .footprint import release_llvm_pages
 
 __all__ = ['build_parser', 'main', 'params_file_sources']
 
@@ -156,6 +157,10 @@ def main(args=None) -> int:
         if not stop.is_set():
             node.start()
             node.use_realtime_executor()  # before the first spin: its workers inherit it
+            # every kernel is loaded now (the last one by start's first publish): LLVM's pages
+            # are not needed any more (footprint.py; ~10 ms, the GIL held for 1 ms of it)
+            released = release_llvm_pages()
+            node.get_logger().debug(f'released {released:.1f} MB of LLVM pages')
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
         if node.error is not None:
