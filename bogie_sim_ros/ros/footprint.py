@@ -3,8 +3,9 @@
 numba's LLVM (``libllvmlite.so``, 170 MB on disk) runs while numba sets up its code generator
 and loads the cached kernels; the running node never calls it (the step is machine code in
 numba's own anonymous memory). Measured on the running default node (smaps, 10 s after its
-first message): 69 MB of the node's 218 MB resident set were pages of libllvmlite's code and
-read-only data, and none of them was touched again in the following 20 s.
+first message): 69 MB of its 218 MB resident set were libllvmlite's pages; released right
+after the first publish (67 MB: all but the relocated and writable parts), none had come back
+33 s later (RSS 152 MB; doc/benchmarks.md, "Memory").
 
 :func:`release_llvm_pages` tells the kernel (``madvise(MADV_DONTNEED)``) that this process no
 longer needs them - what the kernel's own reclaim does with clean file pages under memory
