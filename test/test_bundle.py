@@ -50,6 +50,12 @@ def test_positional_and_named_construction_agree():
         mdl.Commands(np.zeros(2))                # fields missing: as a namedtuple refuses
 
 
+def test_a_field_cannot_be_rebound():
+    commands = _commands()
+    with pytest.raises(AttributeError):
+        commands.brake_torque = np.ones(2)    # compiled code would go on with the old array
+
+
 def test_replace_gives_a_new_bundle_sharing_the_other_arrays():
     commands = _commands()
     torque = np.full(2, 5.0)

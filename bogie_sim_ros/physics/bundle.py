@@ -12,10 +12,10 @@ on ``NRT_incref`` / ``NRT_decref``), and those two functions were 32 % of the of
 time (``perf record``). Passing a StructRef costs one count; reading a field, one for that
 array.
 
-Python reads a compiled bundle's fields from a namedtuple of the same arrays that the bundle
-keeps beside it (no compiled getter per field); the arrays are shared, so an in-place change
-is seen on both sides. A bundle made inside compiled code and handed back to Python has no such
-view; none of the kernels returns one.
+Python reads a compiled bundle's fields as plain attributes holding the same arrays (no
+compiled getter per field); the arrays are shared, so an in-place change is seen on both
+sides, and a field cannot be rebound (as in a namedtuple). A bundle made inside compiled code
+and handed back to Python has no such view; none of the kernels returns one.
 """
 from collections import namedtuple
 
@@ -37,7 +37,6 @@ if JIT_ENABLED:
     class ArrayBundle(_structref.StructRefProxy):
         """Python side of a compiled bundle; subclasses are made by :func:`define_bundle`."""
 
-        __slots__ = ('_arrays',)
         _arrays_type = None     # the namedtuple of the fields, set by define_bundle
         _factory = None         # compiled constructor (cached on disk), set by define_bundle
 
@@ -45,15 +44,24 @@ if JIT_ENABLED:
             """Bundle the arrays, given by position or by name as for a namedtuple."""
             arrays = cls._arrays_type(*args, **kwargs)
             bundle = cls._factory(*arrays)
-            bundle._arrays = arrays
+            # the fields as plain instance attributes: Python reads them at the speed of any
+            # attribute (the state snapshots read them every publish period)
+            vars(bundle).update(arrays._asdict())
+            vars(bundle)['_arrays'] = arrays
             return bundle
 
         def __getattr__(self, name):
-            """Read a field from the Python view (``bundle.M`` as for a namedtuple)."""
-            if name == '_arrays':   # a bundle boxed by compiled code: no Python view
+            """Explain a field missing on a bundle that compiled code made (no Python view)."""
+            if name in type(self)._arrays_type._fields or name == '_arrays':
                 raise AttributeError(f'{type(self).__name__} made in compiled code has no '
                                      'Python view of its fields')
-            return getattr(self._arrays, name)
+            raise AttributeError(name)
+
+        def __setattr__(self, name, value):
+            """Refuse to rebind a field (as a namedtuple does): compiled code would not see it."""
+            if name in type(self)._arrays_type._fields or name == '_arrays':
+                raise AttributeError(f"can't set attribute {name!r} of {type(self).__name__}")
+            super().__setattr__(name, value)
 
         @property
         def arrays(self):
@@ -66,7 +74,7 @@ if JIT_ENABLED:
 
         def __repr__(self):
             """Name the bundle and its fields."""
-            return f'{type(self).__name__}({", ".join(self._arrays_type._fields)})'
+            return f'{type(self).__name__}({", ".join(type(self)._arrays_type._fields)})'
 
     def define_bundle(proxy_class, type_class, fields, factory):
         """Register ``type_class`` and make ``proxy_class`` its constructor (Python and numba).
