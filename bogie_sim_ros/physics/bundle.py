@@ -21,7 +21,7 @@ from collections import namedtuple
 
 from ._jit import JIT_ENABLED
 
-__all__ = ['ArrayBundle', 'BundleType', 'define_bundle']
+__all__ = ['ArrayBundle', 'BundleType', 'define_bundle', 'namedtuple_bundle']
 
 if JIT_ENABLED:
     from numba.core import types as _types

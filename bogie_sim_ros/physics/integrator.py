@@ -17,7 +17,7 @@ step, with :func:`_velocity_update`); two steppers use it:
 Both borrow the shape of ``scipy.integrate.OdeSolver``: a small object with counters
 (``nstep``, ``nreject``) whose ``step()`` / ``run()`` / ``advance_to()`` advance a state held
 by the caller (:class:`simulation.Simulation`). The kernels take the model, the commands, the
-state and the work storage as the namedtuples of :mod:`.model`.
+state and the work storage as the bundles of :mod:`.model` (bundle.py; State a namedtuple).
 """
 import math
 
