@@ -152,8 +152,8 @@ WORK_FIELDS = (
     'result',               # scratch: (R_SIZE,) result of one contact
 )
 
-# --- the bundles: ModelData and Work are the arrays a kernel takes as one argument (a numba
-# StructRef when compiled, a namedtuple without numba; bundle.py says why)
+# --- the bundles: ModelData, Commands and Work are the arrays a kernel takes as one argument (a
+# numba StructRef when compiled, a namedtuple without numba; bundle.py says why)
 _MODEL_DATA_DOC = 'Topology and constants of a model, in arrays (see MODEL_DATA_FIELDS).'
 _COMMANDS_DOC = 'Inputs of a step (arrays, changed in place between steps; see COMMANDS_FIELDS).'
 _WORK_DOC = 'Preallocated storage of one assembly of Eq. (4) (see WORK_FIELDS).'

@@ -33,8 +33,7 @@ _ANONYMOUS = re.compile(r'^Anonymous:\s+(\d+)', re.M)
 
 def _library_matches(path: str, library: str) -> bool:
     name = os.path.basename(path)
-    return name == f'{library}.so' or name.startswith(f'{library}.so.') \
-        or name.startswith(f'{library}.dylib')
+    return name == f'{library}.so' or name.startswith(f'{library}.so.')
 
 
 def releasable_mappings(smaps_text: str, library: str = LIBRARY) -> list:
