@@ -176,6 +176,78 @@ def test_pacer_deadlines_are_absolute():
     assert pacer.due() == pytest.approx(origin + 0.02, abs=1e-12)
 
 
+def test_pacer_busy_wait_never_returns_before_the_step_is_due():
+    """Polling the clock (busy_wait) ends the wait at the due time, never before it.
+
+    A lower bound only (plain arithmetic of the clock): how late it returns depends on the
+    machine and is a benchmark figure.
+    """
+    import threading
+    import time
+
+    pacer = Pacer(dt=0.001, rtf=1.0)
+    stop = threading.Event()
+    for busy_wait in (0.0, 5e-4, 2e-3):
+        pacer.step_done()
+        assert pacer.wait_for_next_step(stop, None, busy_wait)
+        assert time.monotonic() >= pacer.due()
+
+
+class _Steps:
+    """Stand-in simulation: counts steps (dt 1 ms), no physics."""
+
+    dt = 0.001
+    fault = None
+
+    def __init__(self):
+        self.time = 0.0
+
+    def step(self):
+        self.time += self.dt
+
+
+def test_runner_sends_each_state_at_the_wall_time_of_its_stamp():
+    """A period's state is built after its last step and sent at its stamp's wall time.
+
+    The stamp is the simulation time the next step starts at: its wall time is the pacer's due
+    time of that step (origin + k dt / rtf). Asserted as a lower bound (never early) and by the
+    order of the calls; how close to the due time the send is, is a benchmark figure.
+    """
+    import threading
+    import time
+
+    from bogie_sim_ros.ros.runner import PhysicsRunner
+
+    sim, log = _Steps(), _Log()
+    events, sent = [], threading.Event()
+    runner = None
+
+    def prepare():
+        events.append(('prepare', sim.time))
+        return sim.time
+
+    def send(state_time):
+        # wall time the stamp belongs to: origin + (simulation time) / rtf
+        events.append(('send', state_time, time.monotonic() - runner.pacer.origin))
+        if len(events) >= 6:
+            sent.set()
+
+    runner = PhysicsRunner(sim, 10, 1.0, before_step=lambda: None, prepare_state=prepare,
+                           send_state=send, housekeeping=lambda: None, idle_poll=lambda: None,
+                           context_ok=lambda: True, logger=log, publish_wake_margin=5e-4)
+    runner.start()
+    try:
+        assert sent.wait(10.0)
+    finally:
+        runner.stop()
+    assert runner.error is None
+    pairs = list(zip(events[0::2], events[1::2]))[:3]
+    for k, (prepared, sent_) in enumerate(pairs, start=1):
+        assert prepared[0] == 'prepare' and sent_[0] == 'send'
+        assert prepared[1] == sent_[1] == pytest.approx(0.010 * k, abs=1e-12)
+        assert sent_[2] >= sent_[1]   # not before the stamp's wall time (rtf 1)
+
+
 def test_realtime_scheduling_is_applied_or_refused_with_one_warning():
     """Either the thread runs under SCHED_FIFO afterwards, or it stays normal and warns once.
 

@@ -340,6 +340,12 @@ _SPECS = [
        'busy machine only a real-time priority keeps the 1 ms deadlines; it needs CAP_SYS_NICE '
        'or an rtprio limit (limits.conf), else the node says so once and runs normally. Not '
        'applied at real_time_factor 0 (nothing to keep up with)', min=0, max=98),
+    _p('publish_wake_margin', 'float', 5e-4, 's',
+       'the state of a publish period is sent at the wall time of its stamp; the physics '
+       'thread waits for that moment by polling the clock for this long before it, not by '
+       'sleeping (woken from sleep on an idle CPU of a virtual machine a thread runs up to '
+       '0.5 ms late, p99). Costs up to margin x publish_rate of one core (5 % at 0.5 ms and '
+       '100 Hz); 0 = sleep only', min=0.0, max=5e-3),
 ]
 
 PARAMETERS: dict[str, ParamSpec] = {s.name: s for s in _SPECS}

@@ -26,8 +26,10 @@ class AdhesionTopics:
         self._pubs = [node.create_publisher(Float64, f'wheelset_{i}/adhesion', STATE_QOS)
                       for i in range(num_wheelsets)]
 
-    def publish(self, sim, stamp) -> None:   # (stamp unused: Float64 carries none)
-        """Publish the mean friction coefficient of both rails for every wheelset."""
+    def messages(self, sim, stamp) -> list:   # (stamp unused: Float64 carries none)
+        """Return the mean friction coefficient of both rails for every wheelset, to send."""
+        out = []
         for pub, ws in zip(self._pubs, sim.wheelsets, strict=True):
             left, right = ws.friction_coefficients
-            pub.publish(Float64(data=0.5 * (float(left) + float(right))))
+            out.append((pub, Float64(data=0.5 * (float(left) + float(right)))))
+        return out

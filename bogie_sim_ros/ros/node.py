@@ -97,10 +97,12 @@ class BogieSimNode(Node):
 
         self._runner = PhysicsRunner(
             sim, steps_per_publish, params['real_time_factor'],
-            before_step=self._before_step, publish=self.publish_state,
+            before_step=self._before_step, prepare_state=self.prepare_state,
+            send_state=self.send_state,
             housekeeping=self._housekeeping, idle_poll=self._idle_poll,
             context_ok=self.context.ok, logger=self.get_logger(), paused=start_paused,
-            realtime_priority=params['realtime_priority'])
+            realtime_priority=params['realtime_priority'],
+            publish_wake_margin=params['publish_wake_margin'])
         # brake cylinders, valves and tooth-wheel sensors (issue 15)
         self._plant = PlantTopics(self, sim, self._command_changed)
         self._intake = CommandIntake(self, n, lambda: self._runner.sim_time,
@@ -210,13 +212,26 @@ class BogieSimNode(Node):
     def _command_changed(self) -> None:
         self._diagnostics.event()
 
-    def publish_state(self) -> None:
-        """Publish every topic group's state at the current simulation time."""
+    def prepare_state(self) -> list:
+        """Build every topic group's messages of the current simulation time (not sent).
+
+        Returns ``[(publisher, message), ...]`` for :meth:`send_state`; the physics runner
+        sends them at the wall time of their stamp.
+        """
         self._last_published = self._sim.time
         stamp = stamp_from_seconds(self._sim.time)
         view = _PublishView(self._sim)
-        for group in self._topic_groups:
-            group.publish(view, stamp)
+        return [pair for group in self._topic_groups for pair in group.messages(view, stamp)]
+
+    @staticmethod
+    def send_state(messages: list) -> None:
+        """Publish what :meth:`prepare_state` built, in its order."""
+        for publisher, message in messages:
+            publisher.publish(message)
+
+    def publish_state(self) -> None:
+        """Build and publish every topic group's state at the current simulation time."""
+        self.send_state(self.prepare_state())
 
     # ------------------------------------------------------------------ parameters
     def _check(self, parameters):

@@ -1,4 +1,5 @@
 """Absolute-deadline pacing of the physics steps against the wall clock."""
+import os
 import threading
 import time
 
@@ -11,7 +12,7 @@ class Pacer:
     """Step ``k`` after the origin is due at ``origin + k * dt / rtf`` (wall clock).
 
     Sleeping to absolute deadlines cannot accumulate error, and after a short stall the loop
-    catches up at full speed. A publish period that ends more than one physics period late is
+    catches up at full speed. A state sent more than one physics period after its due time is
     an overrun; more than :data:`RESYNC_LAG` behind, the origin is moved to now (a
     resynchronisation, also counted) rather than racing to catch up for seconds.
 
@@ -40,11 +41,19 @@ class Pacer:
         """Wall time (time.monotonic) at which the next step is due."""
         return self.origin + self.k * self.dt / self.rtf
 
-    def wait_for_next_step(self, stop: threading.Event, pending=None) -> bool:
+    def wait_for_next_step(self, stop: threading.Event, pending=None,
+                           busy_wait: float = 0.0) -> bool:
         """Sleep until the next step is due (at once when ``rtf`` is 0); True when it is.
 
         Returns False early when ``pending()`` says requests wait (services, parameters): at a
         small real_time_factor a step can be seconds away, and they must not wait for it.
+
+        ``busy_wait`` (s wall): the last part of the wait is spent polling the clock instead
+        of sleeping. A thread woken from sleep on an idle CPU of a virtual machine runs late
+        (on this project's 2-core VM: 18 us p50, 0.47 ms p99, 3.5 ms max, against 22 us p99
+        when the other CPU is busy; doc/benchmarks.md): polling keeps the step on time. Each
+        turn of the poll releases the GIL (``os.sched_yield``), so other threads are not held
+        up by it.
         """
         if self.rtf <= 0.0:
             return True
@@ -55,8 +64,11 @@ class Pacer:
                 return True
             if pending is not None and pending():
                 return False
+            if remaining <= busy_wait:
+                os.sched_yield()
+                continue
             # Cap the sleep so that a stop request is seen promptly even at small rtf.
-            time.sleep(min(remaining, 0.01))
+            time.sleep(min(remaining - busy_wait, 0.01))
         return False
 
     def step_done(self) -> None:
@@ -64,7 +76,7 @@ class Pacer:
         self.k += 1
 
     def check_lag(self) -> None:
-        """After a publish: count an overrun if late, resynchronise if far behind."""
+        """When a state is sent: count an overrun if late, resynchronise if far behind."""
         if self.rtf <= 0.0:
             return
         lag = time.monotonic() - self.due()

@@ -89,30 +89,36 @@ class PlantTopics:
         self._samples_seen = list(self._sim.plant.sensors.samples)
 
     # ------------------------------------------------------------------ state
-    def publish_samples(self) -> None:
-        """Publish the sensor samples taken since the last call (physics thread, every step).
+    def sample_messages(self) -> list:
+        """Return the sensor samples taken since the last call, to send (and count them out).
 
-        The last sample of a step is published (at 1 kHz physics a sensor rate above 1 kHz
-        would take several samples in one step; its rate is bounded to that by design).
+        The last sample of a step is sent (at 1 kHz physics a sensor rate above 1 kHz would
+        take several samples in one step; its rate is bounded to that by design).
         """
         sensors = self._sim.plant.sensors
         samples = sensors.samples
         if samples == self._samples_seen:
-            return
+            return []
         omega = sensors.angular_velocity
         counts = sensors.pulse_count
+        out = []
         for i in range(self._n):
             if samples[i] != self._samples_seen[i]:
-                self._sensor_omega[i].publish(Float64(data=float(omega[i])))
-                self._sensor_count[i].publish(UInt64(data=int(counts[i])))
+                out += [(self._sensor_omega[i], Float64(data=float(omega[i]))),
+                        (self._sensor_count[i], UInt64(data=int(counts[i])))]
         self._samples_seen = samples
+        return out
 
-    def publish(self, sim, stamp) -> None:
+    def publish_samples(self) -> None:
+        """Publish the sensor samples taken since the last call (physics thread, every step)."""
+        for publisher, message in self.sample_messages():
+            publisher.publish(message)
+
+    def messages(self, sim, stamp) -> list:
         """Once per publish period: samples not yet out, and the brake cylinder pressures."""
-        self.publish_samples()
         pressure = sim.plant.actuators.pressure
-        for i in range(self._n):
-            self._pressure[i].publish(Float64(data=float(pressure[i])))
+        return self.sample_messages() + [(self._pressure[i], Float64(data=float(pressure[i])))
+                                         for i in range(self._n)]
 
     def diagnostic_values(self, i):
         """Key values of wheelset i for its diagnostic status (SI)."""

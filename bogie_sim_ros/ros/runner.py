@@ -2,7 +2,11 @@
 
 The simulation object is touched by exactly one thread, the one :class:`PhysicsRunner` starts.
 It steps the physics at ``physics_rate`` against absolute wall-clock deadlines (:class:`Pacer`)
-and calls ``publish`` every ``steps_per_publish`` steps. Other threads (services, parameter
+and publishes the state every ``steps_per_publish`` steps. A step is computed ahead of the wall
+clock (step k, from simulation time t to t + dt, starts at the wall time of t), so a period's
+state is built at once and sent at the wall time of its own stamp, t + dt: what a subscriber
+sees is then as regular as the clock, not as the step's and the messages' compute time. Other
+threads (services, parameter
 changes) hand it a small function with :meth:`PhysicsRunner.call`, which runs between two
 physics steps, never concurrently with one, and returns its result to the caller.
 """
@@ -39,8 +43,12 @@ class PhysicsRunner:
         Real-time factor; 0 = as fast as possible.
     before_step : callable
         Called before every step (command intake, watchdog).
-    publish : callable
-        Called at the end of every publish period (state topics).
+    prepare_state : callable
+        Called at the end of every publish period: builds the state messages and returns
+        them (not sent yet).
+    send_state : callable
+        Called with what ``prepare_state`` returned, at the wall time of the state's stamp
+        (at once when not paced: real_time_factor 0, the step service).
     housekeeping : callable
         Called after every step and while idle (diagnostics).
     idle_poll : callable
@@ -55,13 +63,17 @@ class PhysicsRunner:
     realtime_priority : int
         SCHED_FIFO priority of the physics thread (0 = normal scheduling), see
         :func:`use_realtime_scheduling`.
+    publish_wake_margin : float
+        s wall: the wait for a state's send time ends by polling the clock for this long, not
+        by sleeping (:meth:`.Pacer.wait_for_next_step` says why).
     """
 
     def __init__(self, sim, steps_per_publish: int, rtf: float, *,
-                 before_step: Callable[[], None], publish: Callable[[], None],
+                 before_step: Callable[[], None], prepare_state: Callable[[], object],
+                 send_state: Callable[[object], None],
                  housekeeping: Callable[[], None], idle_poll: Callable[[], None],
                  context_ok: Callable[[], bool], logger, paused: bool = False,
-                 realtime_priority: int = 0):
+                 realtime_priority: int = 0, publish_wake_margin: float = 0.0):
         self.sim = sim
         self.steps_per_publish = steps_per_publish
         self.pacer = Pacer(sim.dt, rtf)
@@ -69,7 +81,8 @@ class PhysicsRunner:
         self.sim_time = sim.time    # mirror for other threads (a float: atomic to read), s
         self.error = None           # unexpected exception that stopped the thread
         self._before_step = before_step
-        self._publish = publish
+        self._prepare_state = prepare_state
+        self._send_state = send_state
         self._housekeeping = housekeeping
         self._idle_poll = idle_poll
         self._context_ok = context_ok
@@ -79,6 +92,7 @@ class PhysicsRunner:
         self._thread = None
         self._period_step = 0       # physics steps since the last published state
         self.realtime_priority = realtime_priority
+        self.publish_wake_margin = publish_wake_margin
         self.scheduling = 'normal'  # what the physics thread runs with (diagnostics)
         self.executor_scheduling = 'normal'  # the executor's threads (set by the node)
 
@@ -124,13 +138,28 @@ class PhysicsRunner:
         return True
 
     def period_done(self) -> bool:
-        """Count a step; at the end of a publish period publish the state and return True."""
+        """Count a step; True at the end of a publish period (the state is then due)."""
         self._period_step += 1
         if self._period_step < self.steps_per_publish:
             return False
         self._period_step = 0
-        self._publish()
         return True
+
+    def publish_now(self) -> None:
+        """Build and send the state at once (unpaced: the step service, before pausing)."""
+        self._send_state(self._prepare_state())
+
+    def publish_on_time(self) -> None:
+        """Build the state now and send it at the wall time of its stamp; count a late one.
+
+        The stamp is the simulation time the next step starts at, so the wait is the pacer's
+        wait for that step (polling its last ``publish_wake_margin``). Requests are not served
+        in this wait: it is at most one physics period, and the state built must go out first.
+        """
+        messages = self._prepare_state()
+        self.pacer.wait_for_next_step(self._stop, None, self.publish_wake_margin)
+        self.pacer.check_lag()
+        self._send_state(messages)
 
     def complete_period(self) -> None:
         """Step to the end of the current publish period.
@@ -141,14 +170,16 @@ class PhysicsRunner:
         while self._period_step != 0:
             if not self.step():
                 break
-            self.period_done()
+            if self.period_done():
+                self.publish_now()
 
     def step_period(self) -> bool:
         """One whole publish period (the step service); False on a numerical fault."""
         for _ in range(self.steps_per_publish):
             if not self.step():
                 return False
-            self.period_done()
+            if self.period_done():
+                self.publish_now()
         return True
 
     def restart(self) -> None:
@@ -184,7 +215,7 @@ class PhysicsRunner:
                 ok = self.step()
                 pacer.step_done()
                 if ok and self.period_done():
-                    pacer.check_lag()
+                    self.publish_on_time()
                 self._housekeeping()
         except Exception as exc:  # noqa: BLE001 - shutdown races end up here too
             if not self._stop.is_set() and self._context_ok():

@@ -33,9 +33,10 @@ class VehicleTopics:
         """Whether ``sim``'s model has bodies this group publishes."""
         return bool(sim.bogies) or sim.car_body is not None
 
-    def publish(self, sim, stamp) -> None:
-        """Publish every bogie frame's and the car body's state at ``stamp``."""
-        for j, (pub, body) in enumerate(zip(self._bogies, sim.bogies, strict=True)):
-            pub.publish(messages.odometry(body, f'bogie_{j}', stamp))
+    def messages(self, sim, stamp) -> list:
+        """Return every bogie frame's and the car body's state at ``stamp``, to send."""
+        out = [(pub, messages.odometry(body, f'bogie_{j}', stamp))
+               for j, (pub, body) in enumerate(zip(self._bogies, sim.bogies, strict=True))]
         if self._car_body is not None:
-            self._car_body.publish(messages.odometry(sim.car_body, 'car_body', stamp))
+            out.append((self._car_body, messages.odometry(sim.car_body, 'car_body', stamp)))
+        return out

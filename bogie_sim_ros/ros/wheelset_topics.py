@@ -5,8 +5,10 @@
 (WrenchStamped), ``joint_states`` (JointState) and, with ``publish_clock``, ``/clock``.
 
 A feature that adds topics (a vehicle's bogies and car body, brake actuators, adhesion) adds a
-group like this one: a class built with the node and the simulation, with a ``publish(sim,
-stamp)`` that the node calls once per publish period on the physics thread.
+group like this one: a class built with the node and the simulation, with a ``messages(sim,
+stamp)`` that the node calls once per publish period on the physics thread. It returns the
+period's ``(publisher, message)`` pairs, built but not sent: the node sends all groups'
+messages together, at the wall time of their stamp (:mod:`.runner`).
 """
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -50,19 +52,21 @@ class WheelsetTopics:
         self._joints = pub(JointState, 'joint_states')
         self._clock = pub(Clock, '/clock') if publish_clock else None
 
-    def publish(self, sim, stamp) -> None:
-        """Publish the state of every wheelset at ``stamp`` (the simulation time)."""
+    def messages(self, sim, stamp) -> list:
+        """Return the state of every wheelset at ``stamp`` (the simulation time), to send."""
         wheelsets = sim.wheelsets
+        out = []
         for i, ws in enumerate(wheelsets):
             # speed before angular velocity: a controller that acts on the angular velocity
             # sample then has the matching speed (wsp_controller relies on this order)
             speed, omega, lateral = self._scalars[i]
-            speed.publish(Float64(data=float(ws.speed)))
-            omega.publish(Float64(data=float(ws.angular_velocity)))
-            lateral.publish(Float64(data=float(ws.lateral_displacement)))
-            self._odom[i].publish(messages.odometry(ws, f'wheelset_{i}', stamp))
-            for side, contact in enumerate(self._contacts[i]):
-                contact.publish(messages.contact_wrench(ws, side, stamp))
-        self._joints.publish(messages.joint_state(wheelsets, stamp))
+            out += [(speed, Float64(data=float(ws.speed))),
+                    (omega, Float64(data=float(ws.angular_velocity))),
+                    (lateral, Float64(data=float(ws.lateral_displacement))),
+                    (self._odom[i], messages.odometry(ws, f'wheelset_{i}', stamp))]
+            out += [(contact, messages.contact_wrench(ws, side, stamp))
+                    for side, contact in enumerate(self._contacts[i])]
+        out.append((self._joints, messages.joint_state(wheelsets, stamp)))
         if self._clock is not None:
-            self._clock.publish(Clock(clock=stamp))
+            out.append((self._clock, Clock(clock=stamp)))
+        return out
