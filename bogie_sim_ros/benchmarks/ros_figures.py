@@ -37,13 +37,16 @@ class _NodeClient:
         from std_msgs.msg import Float64
 
         self.Float64 = Float64
-        # The observer must not be the bottleneck: its DDS threads (receive time stamps) and
-        # its spin thread inherit the scheduling of the thread creating them, so they are
-        # created under SCHED_FIFO when permitted; this thread then returns to normal.
+        # The observer must not be the bottleneck: its DDS threads (they take the receive time
+        # stamps) inherit the scheduling of the thread creating them, so they are created
+        # under SCHED_FIFO when permitted. Its spin thread (the Python callbacks) is not: at
+        # SCHED_FIFO 20, above the node's physics thread (10), the callback of one message
+        # preempted the node while it sent the next on this 2-core machine (odom source
+        # jitter p99 0.29-0.37 ms against 0.13-0.17 ms; doc/benchmarks.md).
         self.scheduling = 'normal'
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))
-            self.scheduling = 'SCHED_FIFO 20'
+            self.scheduling = 'DDS threads SCHED_FIFO 20, callbacks normal'
         except (AttributeError, OSError):
             pass
         self.context = Context()
@@ -62,12 +65,12 @@ class _NodeClient:
                                       qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos)
         self.brake = self.node.create_publisher(Float64, 'wheelset_0/brake_torque', qos)
+        if self.scheduling != 'normal':
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
-        if self.scheduling != 'normal':
-            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
     def _spin(self):
         try:
