@@ -57,6 +57,9 @@ def build_parser():
                    help='run the node under CMD, e.g. "chrt -f 10" or "taskset -c 1"')
     p.add_argument('--node-param', action='append', default=[], metavar='NAME:=VALUE',
                    help='a parameter of the node runs (repeatable)')
+    p.add_argument('--node-params-file', metavar='FILE',
+                   help='a parameter file of the node runs, e.g. config/four_axle_vehicle.yaml '
+                        '(the benchmark\'s own rates and real_time_factor 1 stay)')
     p.add_argument('--json', metavar='FILE', help='also write the figures to FILE (JSON)')
     return p
 
@@ -86,9 +89,11 @@ def main(argv=None):
         params = tuple(args.node_param)
         if args.cold:
             bench_first_start(rep, params)
-        bench_node(rep, args.node_duration, prefix, flood=True, params=params)
+        bench_node(rep, args.node_duration, prefix, flood=True, params=params,
+                   params_file=args.node_params_file)
         if not args.no_loaded:
-            bench_node(rep, args.node_duration, prefix, loaded=True, params=params)
+            bench_node(rep, args.node_duration, prefix, loaded=True, params=params,
+                       params_file=args.node_params_file)
     if args.json:
         rep.write_json(args.json)
     return 0

@@ -316,12 +316,14 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     rep.add(f'load_average_1min_after_node{suffix}', obs['load_after'])
 
 
-def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=()):
+def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=(),
+               params_file=None):
     """Observe the node at real_time_factor 1.0, 100 Hz publish, for ``duration`` s.
 
     ``loaded``: one other CPU-bound process runs for the whole measurement (figures get the
     suffix ``_loaded``). ``flood``: afterwards, overruns in 5 s of quiet and in 5 s of a
     10 000 commands/s flood (``command_flood_*``). ``params``: extra ``NAME:=VALUE``.
+    ``params_file``: a parameter file given before them (the rates set here override it).
     """
     suffix = '_loaded' if loaded else ''
     domain = random.randint(201, 230)
@@ -331,6 +333,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     cmd = [*prefix, sys.executable, '-m', 'bogie_sim_ros', '--ros-args',
+           *(('--params-file', os.path.abspath(params_file)) if params_file else ()),
            '-p', 'real_time_factor:=1.0', '-p', 'publish_rate:=100.0',
            '-p', 'physics_rate:=1000.0']
     for p in params:
