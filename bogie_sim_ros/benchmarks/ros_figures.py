@@ -37,13 +37,16 @@ class _NodeClient:
         from std_msgs.msg import Float64
 
         self.Float64 = Float64
-        # The observer must not be the bottleneck: its DDS threads (receive time stamps) and
-        # its spin thread inherit the scheduling of the thread creating them, so they are
-        # created under SCHED_FIFO when permitted; this thread then returns to normal.
+        # The observer must not be the bottleneck: its DDS threads (they take the receive time
+        # stamps) inherit the scheduling of the thread creating them, so they are created
+        # under SCHED_FIFO when permitted. Its spin thread (the Python callbacks) is not: at
+        # SCHED_FIFO 20, above the node's physics thread (10), the callback of one message
+        # preempted the node while it sent the next on this 2-core machine (odom source
+        # jitter p99 0.29-0.37 ms against 0.13-0.17 ms; doc/benchmarks.md).
         self.scheduling = 'normal'
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))
-            self.scheduling = 'SCHED_FIFO 20'
+            self.scheduling = 'DDS threads SCHED_FIFO 20, callbacks normal'
         except (AttributeError, OSError):
             pass
         self.context = Context()
@@ -62,12 +65,12 @@ class _NodeClient:
                                       qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos)
         self.brake = self.node.create_publisher(Float64, 'wheelset_0/brake_torque', qos)
+        if self.scheduling != 'normal':
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
-        if self.scheduling != 'normal':
-            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
     def _spin(self):
         try:
@@ -313,12 +316,14 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     rep.add(f'load_average_1min_after_node{suffix}', obs['load_after'])
 
 
-def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=()):
+def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=(),
+               params_file=None):
     """Observe the node at real_time_factor 1.0, 100 Hz publish, for ``duration`` s.
 
     ``loaded``: one other CPU-bound process runs for the whole measurement (figures get the
     suffix ``_loaded``). ``flood``: afterwards, overruns in 5 s of quiet and in 5 s of a
     10 000 commands/s flood (``command_flood_*``). ``params``: extra ``NAME:=VALUE``.
+    ``params_file``: a parameter file given before them (the rates set here override it).
     """
     suffix = '_loaded' if loaded else ''
     domain = random.randint(201, 230)
@@ -328,6 +333,7 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     cmd = [*prefix, sys.executable, '-m', 'bogie_sim_ros', '--ros-args',
+           *(('--params-file', os.path.abspath(params_file)) if params_file else ()),
            '-p', 'real_time_factor:=1.0', '-p', 'publish_rate:=100.0',
            '-p', 'physics_rate:=1000.0']
     for p in params:
