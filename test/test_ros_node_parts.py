@@ -241,11 +241,46 @@ def test_runner_sends_each_state_at_the_wall_time_of_its_stamp():
     finally:
         runner.stop()
     assert runner.error is None
-    pairs = list(zip(events[0::2], events[1::2]))[:3]
+    pairs = list(zip(events[0:6:2], events[1:6:2], strict=True))
     for k, (prepared, sent_) in enumerate(pairs, start=1):
         assert prepared[0] == 'prepare' and sent_[0] == 'send'
         assert prepared[1] == sent_[1] == pytest.approx(0.010 * k, abs=1e-12)
         assert sent_[2] >= sent_[1]   # not before the stamp's wall time (rtf 1)
+
+
+def test_runner_does_not_send_a_state_built_before_a_reset():
+    """A reset served while a built state waits for its send time: that state is not sent.
+
+    The reset publishes its own state; the older one after it would go backwards in time. At
+    real_time_factor 0.002 a 1 ms step is 0.5 s of wall time, so the built state waits about
+    1 s (two steps, the period's last one computed ahead) and the reset lands in that wait.
+    """
+    import threading
+
+    from bogie_sim_ros.ros.runner import PhysicsRunner
+
+    sim, log = _Steps(), _Log()
+    events, built, second = [], threading.Event(), threading.Event()
+
+    def prepare():
+        events.append(('prepare', sim.time))
+        (second if built.is_set() else built).set()
+        return sim.time
+
+    runner = PhysicsRunner(sim, 2, 0.002, before_step=lambda: None, prepare_state=prepare,
+                           send_state=lambda t: events.append(('send', t)),
+                           housekeeping=lambda: None, idle_poll=lambda: None,
+                           context_ok=lambda: True, logger=log)
+    runner.start()
+    try:
+        assert built.wait(10.0)
+        runner.call(runner.restart)
+        assert second.wait(10.0)
+    finally:
+        runner.stop()
+    assert runner.error is None
+    assert events[0] == ('prepare', pytest.approx(0.002, abs=1e-12))
+    assert events[1][0] == 'prepare'   # the first state was dropped, not sent
 
 
 def test_realtime_scheduling_is_applied_or_refused_with_one_warning():

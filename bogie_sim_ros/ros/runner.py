@@ -3,9 +3,10 @@
 The simulation object is touched by exactly one thread, the one :class:`PhysicsRunner` starts.
 It steps the physics at ``physics_rate`` against absolute wall-clock deadlines (:class:`Pacer`)
 and publishes the state every ``steps_per_publish`` steps. A step is computed ahead of the wall
-clock (step k, from simulation time t to t + dt, starts at the wall time of t), so a period's
-state is built at once and sent at the wall time of its own stamp, t + dt: what a subscriber
-sees is then as regular as the clock, not as the step's and the messages' compute time. Other
+clock (step k, from simulation time t to t + dt, starts at the wall time of t; a period's last
+step one period earlier still, right after the step before it), so a period's state is built
+at once and sent at the wall time of its own stamp, t + dt: what a subscriber sees is then as
+regular as the clock, not as the step's and the messages' compute time. Other
 threads (services, parameter
 changes) hand it a small function with :meth:`PhysicsRunner.call`, which runs between two
 physics steps, never concurrently with one, and returns its result to the caller.
@@ -91,6 +92,8 @@ class PhysicsRunner:
         self._stop = threading.Event()
         self._thread = None
         self._period_step = 0       # physics steps since the last published state
+        # bumped by a reset and by every unpaced publish: a state built before is then stale
+        self._generation = 0
         self.realtime_priority = realtime_priority
         self.publish_wake_margin = publish_wake_margin
         self.scheduling = 'normal'  # what the physics thread runs with (diagnostics)
@@ -147,17 +150,26 @@ class PhysicsRunner:
 
     def publish_now(self) -> None:
         """Build and send the state at once (unpaced: the step service, before pausing)."""
+        self._generation += 1
         self._send_state(self._prepare_state())
 
     def publish_on_time(self) -> None:
         """Build the state now and send it at the wall time of its stamp; count a late one.
 
         The stamp is the simulation time the next step starts at, so the wait is the pacer's
-        wait for that step (polling its last ``publish_wake_margin``). Requests are not served
-        in this wait: it is at most one physics period, and the state built must go out first.
+        wait for that step (polling its last ``publish_wake_margin``). Requests are served in
+        the wait (at a small real_time_factor it is long); if one published a state (a reset,
+        the step service after a pause) the state built here is older and is not sent.
         """
         messages = self._prepare_state()
-        self.pacer.wait_for_next_step(self._stop, None, self.publish_wake_margin)
+        generation = self._generation
+        while not self.pacer.wait_for_next_step(self._stop, lambda: bool(self._requests),
+                                                self.publish_wake_margin):
+            if self._stop.is_set():
+                return
+            self._serve_requests()
+            if self._generation != generation:
+                return
         self.pacer.check_lag()
         self._send_state(messages)
 
@@ -184,6 +196,7 @@ class PhysicsRunner:
 
     def restart(self) -> None:
         """After a reset: a new pacing origin and a new publish period."""
+        self._generation += 1
         self.pacer.restart()
         self._period_step = 0
         self.sim_time = self.sim.time
@@ -210,7 +223,13 @@ class PhysicsRunner:
                     self._housekeeping()
                     time.sleep(IDLE_PERIOD)
                     continue
-                if not pacer.wait_for_next_step(self._stop, lambda: bool(self._requests)):
+                # The period's last step follows the one before it without waiting: it and
+                # the building of the state then have two physics periods before the send time
+                # (the four-axle vehicle's 45 messages take most of one).
+                leads = (self._period_step == self.steps_per_publish - 1
+                         and self.steps_per_publish > 1)
+                if not leads and not pacer.wait_for_next_step(
+                        self._stop, lambda: bool(self._requests)):
                     continue  # serve the requests, then wait on
                 ok = self.step()
                 pacer.step_done()
