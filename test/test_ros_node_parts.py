@@ -241,7 +241,7 @@ def test_runner_sends_each_state_at_the_wall_time_of_its_stamp():
     finally:
         runner.stop()
     assert runner.error is None
-    pairs = list(zip(events[0::2], events[1::2]))[:3]
+    pairs = list(zip(events[0:6:2], events[1:6:2], strict=True))
     for k, (prepared, sent_) in enumerate(pairs, start=1):
         assert prepared[0] == 'prepare' and sent_[0] == 'send'
         assert prepared[1] == sent_[1] == pytest.approx(0.010 * k, abs=1e-12)
