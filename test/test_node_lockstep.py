@@ -49,28 +49,32 @@ def wagons():
         rec[('a', ta)] = client.record(msg_type, f'/wagon1/{ta}', RELIABLE_QOS)
         rec[('b', ta)] = client.record(msg_type, f'/wagon2/{tb}', RELIABLE_QOS)
     rec['diag'] = client.record(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
+    # closed however the set-up ends: a node left running would load the machine for the rest
+    # of the run (paused, it never exits by itself)
     try:
-        client.wait_for_topics(['/wagon1/wheelset_0/speed', '/wagon2/wheel_joints'])
-        client.wait_for(lambda: all(client.node.count_publishers(f'/wagon{n}/{t}') for n, t in (
-            (1, 'wheelset_0/odom'), (2, 'wheelset_0/odom'))), what='publishers')
-        client.wait_for(lambda: client.node.count_subscribers('/wagon1/wheelset_0/lateral_force')
-                        and client.node.count_subscribers('/wagon2/wheelset_0/lateral_force'),
-                        what='subscriptions')
-    except AssertionError:
-        print(a.output(), b.output())
-        raise
-    # Both nodes started: the physics thread publishes /diagnostics only after the initial
-    # (t = 0) state went out (a node may wait up to 5 s for a namesake before it starts).
-    client.wait_for(lambda: {f'{A}: simulator', f'{B}: simulator'} <= {
-        s.name for _, m in rec['diag'] for s in m.status}, timeout=60.0, what='both started')
-    client.spin_for(0.2)  # let the initial (t = 0) state published at start-up come in
-    for key, received in rec.items():
-        if key != 'diag':
-            received.clear()
-    yield client, rec, (a, b)
-    client.close()
-    a.close()
-    b.close()
+        try:
+            client.wait_for_topics(['/wagon1/wheelset_0/speed', '/wagon2/wheel_joints'])
+            count_pubs, count_subs = client.node.count_publishers, client.node.count_subscribers
+            client.wait_for(lambda: all(count_pubs(f'/wagon{n}/wheelset_0/odom') for n in (1, 2)),
+                            what='publishers')
+            client.wait_for(lambda: all(count_subs(f'/wagon{n}/wheelset_0/lateral_force')
+                                        for n in (1, 2)), what='subscriptions')
+        except AssertionError:
+            print(a.output(), b.output())
+            raise
+        # Both nodes started: the physics thread publishes /diagnostics only after the initial
+        # (t = 0) state went out (a node may wait up to 5 s for a namesake before it starts).
+        client.wait_for(lambda: {f'{A}: simulator', f'{B}: simulator'} <= {
+            s.name for _, m in rec['diag'] for s in m.status}, timeout=60.0, what='both started')
+        client.spin_for(0.2)  # let the initial (t = 0) state published at start-up come in
+        for key, received in rec.items():
+            if key != 'diag':
+                received.clear()
+        yield client, rec, (a, b)
+    finally:
+        client.close()
+        a.close()
+        b.close()
 
 
 def _step_both(client, rec, n):

@@ -24,17 +24,19 @@ def sims():
     pneumatic = NodeProcess(domain, ['--paused'], ['-r', f'__ns:={NS}', *PNEUMATIC])
     torque = NodeProcess(domain, ['--paused'], ['-r', '__ns:=/torque'])
     client = RosClient(domain)
-    try:
-        client.wait_for_topics([f'{NS}/wheelset_1/sensor/pulse_count',
-                                f'{NS}/wheelset_0/brake_cylinder_pressure',
-                                '/torque/wheelset_0/sensor/angular_velocity'])
-    except AssertionError:
-        print(pneumatic.output()[-3000:], torque.output()[-3000:])
-        raise
-    yield client, pneumatic, torque
-    client.close()
-    pneumatic.close()
-    torque.close()
+    try:  # closed however the set-up ends (paused nodes never exit by themselves)
+        try:
+            client.wait_for_topics([f'{NS}/wheelset_1/sensor/pulse_count',
+                                    f'{NS}/wheelset_0/brake_cylinder_pressure',
+                                    '/torque/wheelset_0/sensor/angular_velocity'])
+        except AssertionError:
+            print(pneumatic.output()[-3000:], torque.output()[-3000:])
+            raise
+        yield client, pneumatic, torque
+    finally:
+        client.close()
+        pneumatic.close()
+        torque.close()
 
 
 def _step(client, ns, n=1):

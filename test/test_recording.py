@@ -58,16 +58,18 @@ def sim():
     domain = pick_domain_id()
     node = NodeProcess(domain, ['--paused'])
     client = RosClient(domain)
-    try:
-        client.wait_for_topics(TOPICS)
-        client.wait_for(lambda: all(client.node.count_publishers(t) for t in TOPICS),
-                        what='publishers')
-    except AssertionError:
-        print(node.output())
-        raise
-    yield node, client, domain
-    client.close()
-    node.close()
+    try:  # closed however the set-up ends (a paused node never exits by itself)
+        try:
+            client.wait_for_topics(TOPICS)
+            client.wait_for(lambda: all(client.node.count_publishers(t) for t in TOPICS),
+                            what='publishers')
+        except AssertionError:
+            print(node.output())
+            raise
+        yield node, client, domain
+    finally:
+        client.close()
+        node.close()
 
 
 def _read_bag(path):

@@ -57,11 +57,15 @@ def loop():
     domain = pick_domain_id()
     procs = [NodeProcess(domain, ['--paused'], SIMULATOR),
              NodeProcess(domain, ros_args=CONTROLLER, module='bogie_sim_ros.wsp_controller')]
-    client = RosClient(domain)
-    yield client, procs
-    client.close()
-    for p in procs:
-        p.close()
+    try:
+        client = RosClient(domain)
+        try:
+            yield client, procs
+        finally:
+            client.close()
+    finally:
+        for p in procs:
+            p.close()
 
 
 @pytest.mark.ros
