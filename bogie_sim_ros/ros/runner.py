@@ -51,7 +51,8 @@ class PhysicsRunner:
         Called with what ``prepare_state`` returned, at the wall time of the state's stamp
         (at once when not paced: real_time_factor 0, the step service).
     housekeeping : callable
-        Called after every step and while idle (diagnostics).
+        Called after the steps (not between a period's last two) and while idle
+        (diagnostics).
     idle_poll : callable
         Called while paused or halted (command intake: refusals logged at once; the valid
         commands wait for the next step).
@@ -235,7 +236,12 @@ class PhysicsRunner:
                 pacer.step_done()
                 if ok and self.period_done():
                     self.publish_on_time()
-                self._housekeeping()
+                if self.steps_per_publish == 1 or self._period_step != self.steps_per_publish - 1:
+                    # Not between the period's last two steps: the /diagnostics message (0.6 ms
+                    # p50, 1.6 ms max to build and send for four wheelsets) would delay the
+                    # state's send. Its 1 s period is locked in phase with the publish period,
+                    # so where it fell there, it did at every second of a run.
+                    self._housekeeping()
         except Exception as exc:  # noqa: BLE001 - shutdown races end up here too
             if not self._stop.is_set() and self._context_ok():
                 self.error = exc
