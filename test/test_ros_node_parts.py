@@ -253,7 +253,7 @@ def test_runner_does_not_send_a_state_built_before_a_reset():
 
     The reset publishes its own state; the older one after it would go backwards in time. At
     real_time_factor 0.002 a 1 ms step is 0.5 s of wall time, so the built state waits about
-    1 s (two steps, the period's last one computed ahead) and the reset lands in that wait.
+    0.5 s for its send time and the reset lands in that wait.
     """
     import threading
 

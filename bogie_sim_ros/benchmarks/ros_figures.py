@@ -41,8 +41,9 @@ class _NodeClient:
         # stamps) inherit the scheduling of the thread creating them, so they are created
         # under SCHED_FIFO when permitted. Its spin thread (the Python callbacks) is not: at
         # SCHED_FIFO 20, above the node's physics thread (10), the callback of one message
-        # preempted the node while it sent the next on this 2-core machine (odom source
-        # jitter p99 0.29-0.37 ms against 0.13-0.17 ms; doc/benchmarks.md).
+        # preempted the node while it sent the next on this 2-core machine (the same node,
+        # three runs each alternately: jitter p99 0.53-0.68 ms against 0.18-0.35 ms;
+        # doc/benchmarks.md).
         self.scheduling = 'normal'
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))

@@ -3,10 +3,11 @@
 The simulation object is touched by exactly one thread, the one :class:`PhysicsRunner` starts.
 It steps the physics at ``physics_rate`` against absolute wall-clock deadlines (:class:`Pacer`)
 and publishes the state every ``steps_per_publish`` steps. A step is computed ahead of the wall
-clock (step k, from simulation time t to t + dt, starts at the wall time of t; a period's last
-step one period earlier still, right after the step before it), so a period's state is built
-at once and sent at the wall time of its own stamp, t + dt: what a subscriber sees is then as
-regular as the clock, not as the step's and the messages' compute time. Other
+clock (step k, from simulation time t to t + dt, starts at the wall time of t; a period's
+last steps earlier still when they and the state would not fit before the send time), so a
+period's state is built at once and sent at the wall time of its own stamp, t + dt: what a
+subscriber sees is then as regular as the clock, not as the step's and the messages' compute
+time. Other
 threads (services, parameter
 changes) hand it a small function with :meth:`PhysicsRunner.call`, which runs between two
 physics steps, never concurrently with one, and returns its result to the caller.
@@ -29,6 +30,9 @@ __all__ = ['GIL_SWITCH_INTERVAL', 'PhysicsRunner', 'executor_priority',
 # flood of command messages it would wait whole switch intervals and miss its deadlines.
 GIL_SWITCH_INTERVAL = 0.0005
 IDLE_PERIOD = 0.002             # s wall between polls while paused or halted
+# Per step and per publish period: the costs _leads plans with forget a stall within ~1 s.
+STEP_COST_DECAY = 0.999
+BUILD_COST_DECAY = 0.99
 
 
 class PhysicsRunner:
@@ -51,7 +55,7 @@ class PhysicsRunner:
         Called with what ``prepare_state`` returned, at the wall time of the state's stamp
         (at once when not paced: real_time_factor 0, the step service).
     housekeeping : callable
-        Called after the steps (not between a period's last two) and while idle
+        Called after the steps of the first half of each publish period and while idle
         (diagnostics).
     idle_poll : callable
         Called while paused or halted (command intake: refusals logged at once; the valid
@@ -97,6 +101,10 @@ class PhysicsRunner:
         self._generation = 0
         self.realtime_priority = realtime_priority
         self.publish_wake_margin = publish_wake_margin
+        # s wall, decaying maxima of a step's and of a period's state building cost (_leads)
+        self._step_cost = 0.0
+        self._build_cost = 0.0
+        self._cost_cap = 3.0 * sim.dt / rtf if rtf > 0.0 else 0.0
         self.scheduling = 'normal'  # what the physics thread runs with (diagnostics)
         self.executor_scheduling = 'normal'  # the executor's threads (set by the node)
 
@@ -162,7 +170,10 @@ class PhysicsRunner:
         the wait (at a small real_time_factor it is long); if one published a state (a reset,
         the step service after a pause) the state built here is older and is not sent.
         """
+        started = time.monotonic()
         messages = self._prepare_state()
+        self._build_cost = max(min(time.monotonic() - started, self._cost_cap),
+                               self._build_cost * BUILD_COST_DECAY)
         generation = self._generation
         while not self.pacer.wait_for_next_step(self._stop, lambda: bool(self._requests),
                                                 self.publish_wake_margin):
@@ -202,6 +213,22 @@ class PhysicsRunner:
         self._period_step = 0
         self.sim_time = self.sim.time
 
+    def _leads(self) -> bool:
+        """Whether this step runs now instead of at its due time, to have the state in time.
+
+        It does when the wall time left to the period's send time is less than what the
+        period's remaining steps and the building of its state cost (their recent maxima)
+        plus ``publish_wake_margin``: the four-axle vehicle's 45 messages take 0.65-0.8 ms
+        p50 and up to 1.6 ms, which with its last step did not fit in one 1 ms period. A
+        command arriving meanwhile reaches the simulation at the next step that runs.
+        """
+        pacer = self.pacer
+        if pacer.rtf <= 0.0:
+            return False
+        remaining = self.steps_per_publish - self._period_step
+        need = remaining * self._step_cost + self._build_cost + self.publish_wake_margin
+        return remaining * pacer.dt / pacer.rtf < need
+
     def _serve_requests(self) -> None:
         while self._requests:
             function, done, result = self._requests.popleft()
@@ -224,23 +251,22 @@ class PhysicsRunner:
                     self._housekeeping()
                     time.sleep(IDLE_PERIOD)
                     continue
-                # The period's last step follows the one before it without waiting: it and
-                # the building of the state then have two physics periods before the send time
-                # (the four-axle vehicle's 45 messages take most of one).
-                leads = (self._period_step == self.steps_per_publish - 1
-                         and self.steps_per_publish > 1)
-                if not leads and not pacer.wait_for_next_step(
+                if not self._leads() and not pacer.wait_for_next_step(
                         self._stop, lambda: bool(self._requests)):
                     continue  # serve the requests, then wait on
+                started = time.monotonic()
                 ok = self.step()
+                self._step_cost = max(min(time.monotonic() - started, self._cost_cap),
+                                      self._step_cost * STEP_COST_DECAY)
                 pacer.step_done()
                 if ok and self.period_done():
                     self.publish_on_time()
-                if self.steps_per_publish == 1 or self._period_step != self.steps_per_publish - 1:
-                    # Not between the period's last two steps: the /diagnostics message (0.6 ms
-                    # p50, 1.6 ms max to build and send for four wheelsets) would delay the
-                    # state's send. Its 1 s period is locked in phase with the publish period,
-                    # so where it fell there, it did at every second of a run.
+                if self._period_step <= (self.steps_per_publish - 1) // 2:
+                    # In the first half of a publish period only, far from the next send: the
+                    # /diagnostics message (0.6 ms p50, 1.6 ms max to build and send for four
+                    # wheelsets, more to a subscriber) would delay the state. Its 1 s period is
+                    # locked in phase with the publish period, so where it fell near a send,
+                    # it did at every second of a run.
                     self._housekeeping()
         except Exception as exc:  # noqa: BLE001 - shutdown races end up here too
             if not self._stop.is_set() and self._context_ok():
