@@ -343,9 +343,10 @@ _SPECS = [
     _p('publish_wake_margin', 'float', 5e-4, 's',
        'the state of a publish period is sent at the wall time of its stamp; the physics '
        'thread waits for that moment by polling the clock for this long before it, not by '
-       'sleeping (woken from sleep on an idle CPU of a virtual machine a thread runs up to '
-       '0.5 ms late, p99). Costs up to margin x publish_rate of one core (5 % at 0.5 ms and '
-       '100 Hz); 0 = sleep only', min=0.0, max=5e-3),
+       'sleeping (woken from sleep on an idle CPU of a virtual machine a thread runs late: '
+       '0.06-0.47 ms at p99, up to 3.5 ms, measured on this project\'s VM). Costs up to '
+       'margin x publish_rate of one core (5 % at 0.5 ms and 100 Hz); 0 = sleep only',
+       min=0.0, max=5e-3),
 ]
 
 PARAMETERS: dict[str, ParamSpec] = {s.name: s for s in _SPECS}

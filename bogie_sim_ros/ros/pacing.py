@@ -49,9 +49,10 @@ class Pacer:
         small real_time_factor a step can be seconds away, and they must not wait for it.
 
         ``busy_wait`` (s wall): the last part of the wait is spent polling the clock instead
-        of sleeping. A thread woken from sleep on an idle CPU of a virtual machine runs late
-        (on this project's 2-core VM: 18 us p50, 0.47 ms p99, 3.5 ms max, against 22 us p99
-        when the other CPU is busy; doc/benchmarks.md): polling keeps the step on time. Each
+        of sleeping. A thread woken from sleep on an idle CPU of a virtual machine can run
+        late (on this project's 2-core VM, SCHED_FIFO, 1 ms deadlines: 60 us p99 and 0.37 ms
+        max quiet, 0.47 ms p99 and 3.5 ms max while a pip install ran, 22 us p99 with the
+        other CPU busy; doc/benchmarks.md): polling keeps the step on time. Each
         turn of the poll releases the GIL (``os.sched_yield``), so other threads are not held
         up by it.
         """
