@@ -7,10 +7,9 @@ clock (step k, from simulation time t to t + dt, starts at the wall time of t; a
 last steps earlier still when they and the state would not fit before the send time), so a
 period's state is built at once and sent at the wall time of its own stamp, t + dt: what a
 subscriber sees is then as regular as the clock, not as the step's and the messages' compute
-time. Other
-threads (services, parameter
-changes) hand it a small function with :meth:`PhysicsRunner.call`, which runs between two
-physics steps, never concurrently with one, and returns its result to the caller.
+time. Other threads (services, parameter changes) hand it a small function with
+:meth:`PhysicsRunner.call`, which runs between two physics steps, never concurrently with one,
+and returns its result to the caller.
 """
 from collections import deque
 from collections.abc import Callable
