@@ -1,5 +1,6 @@
 """Entry point of ``bogie_sim_node`` (also ``python -m bogie_sim_ros``)."""
 import argparse
+import gc
 import signal
 import sys
 import threading
@@ -161,6 +162,11 @@ def main(args=None) -> int:
             # are not needed any more (footprint.py; ~10 ms, the GIL held for 1 ms of it)
             released = release_llvm_pages()
             node.get_logger().debug(f'released {released:.1f} MB of LLVM pages')
+            # The start-up's objects (numba's, scipy's, the modules': hundreds of thousands)
+            # live as long as the node: moved out of the collector's reach, a full collection
+            # no longer scans them. It took 20-67 ms here, with the physics thread waiting
+            # (a 325 ms stall under a 10 000 commands/s flood).
+            gc.freeze()
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
         if node.error is not None:
