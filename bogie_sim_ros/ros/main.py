@@ -164,8 +164,8 @@ def main(args=None) -> int:
             node.get_logger().debug(f'released {released:.1f} MB of LLVM pages')
             # The start-up's objects (numba's, scipy's, the modules': hundreds of thousands)
             # live as long as the node: moved out of the collector's reach, a full collection
-            # no longer scans them. It took 20-67 ms here, with the physics thread waiting
-            # (a 325 ms stall under a 10 000 commands/s flood).
+            # no longer scans them. It took 20-67 ms here, with the physics thread waiting;
+            # a flood of commands (Python objects each) makes such collections frequent.
             gc.freeze()
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
