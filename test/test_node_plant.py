@@ -113,25 +113,34 @@ def test_sensor_samples_are_published_once_each(sims):
 @pytest.mark.ros
 def test_bad_plant_commands_are_refused_with_the_reason(sims):
     client, node, torque_node = sims
+    # Each bad value goes to its own topic. Refusals are throttled per topic, and a command
+    # topic keeps only its newest sample: two bad values on one topic would show one warning
+    # or the other, depending on whether the node took the first before the second came.
+    nan_demand = client.publisher(Float64, f'{NS}/wheelset_0/brake_pressure_demand',
+                                  RELIABLE_QOS)
     demand = client.publisher(Float64, f'{NS}/wheelset_1/brake_pressure_demand', RELIABLE_QOS)
     torque = client.publisher(Float64, f'{NS}/wheelset_1/brake_torque', RELIABLE_QOS)
     valve = client.publisher(Bool, '/torque/wheelset_0/hold_valve', RELIABLE_QOS)
-    for pub in (demand, torque, valve):
+    for pub in (nan_demand, demand, torque, valve):
         client.wait_for_subscribers(pub)
-    start, start_t = len(node.output()), len(torque_node.output())
-    demand.publish(Float64(data=math.nan))
-    demand.publish(Float64(data=6.0e5))
-    torque.publish(Float64(data=1000.0))
-    valve.publish(Bool(data=True))
     client.call(SetBool, f'{NS}/pause', SetBool.Request(data=False))
     client.call(SetBool, '/torque/pause', SetBool.Request(data=False))
-    expected = [f'refused {NS}/wheelset_1/brake_pressure_demand = 600000.0: above the supply '
-                'pressure', f"refused {NS}/wheelset_1/brake_torque = 1000.0: the brake "
-                "actuator is 'pneumatic'"]
-    client.wait_for(lambda: all(e in node.output()[start:] for e in expected)
-                    and "refused /torque/wheelset_0/hold_valve = True: the brake actuator is "
-                        "'torque'" in torque_node.output()[start_t:],
-                    timeout=10.0, what='the refusals')
+    start, start_t = len(node.output()), len(torque_node.output())
+    cases = [
+        (nan_demand, Float64(data=math.nan), node, start,
+         f'refused {NS}/wheelset_0/brake_pressure_demand = nan: not a finite number'),
+        (demand, Float64(data=6.0e5), node, start,
+         f'refused {NS}/wheelset_1/brake_pressure_demand = 600000.0: above the supply '
+         'pressure'),
+        (torque, Float64(data=1000.0), node, start,
+         f"refused {NS}/wheelset_1/brake_torque = 1000.0: the brake actuator is 'pneumatic'"),
+        (valve, Bool(data=True), torque_node, start_t,
+         "refused /torque/wheelset_0/hold_valve = True: the brake actuator is 'torque'"),
+    ]
+    for pub, msg, proc, since, expected in cases:
+        # repeated until seen (discovery is asymmetric); the throttle shows the first one
+        client.publish_until(pub, msg, lambda p=proc, s=since, e=expected: e in p.output()[s:],
+                             what=f'the refusal {expected!r}')
     client.call(SetBool, f'{NS}/pause', SetBool.Request(data=True))
     client.call(SetBool, '/torque/pause', SetBool.Request(data=True))
     assert node.alive() and torque_node.alive()
