@@ -4,8 +4,10 @@ The scenario test/data/wsp_torque_scenario.yaml is the paper's two-wheelset bogi
 torque actuator (no valves), 10 m/s, 6 kN m per axle: a demanded adhesion of 0.128, below the
 dry rail (0.3), above a wet one (0.05). Stops are short so that campaigns stay cheap.
 """
+import contextlib
 import json
 import os
+import time
 
 import numpy as np
 import pytest
@@ -501,6 +503,74 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
     assert doc['summary']['runs'] < 200
     head = (tmp_path / 'rep' / 'report.md').read_text().splitlines()[0]
     assert 'INCOMPLETE: interrupted after' in head
+
+
+def _children(pid):
+    """Return the live (not zombie) processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f'/proc/{entry}/stat') as f:
+                # "pid (comm) state ppid ...": comm may hold spaces, the last ')' ends it
+                state, ppid = f.read().rsplit(')', 1)[1].split()[:2]
+        except OSError:
+            continue
+        if int(ppid) == pid and state != 'Z':
+            found.append(int(entry))
+    return found
+
+
+def _alive(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc'), reason='reads /proc (Linux)')
+def test_killed_campaign_leaves_no_worker_behind(tmp_path):
+    """SIGKILL to a campaign on 2 processes: its workers end too.
+
+    Before, they waited on the pool's queue for ever. The workers must end within a few
+    polls (PARENT_POLL = 0.5 s); 30 s is a hang, not a slow machine.
+    """
+    import signal
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [os.path.join(HERE, '..'), os.environ.get('PYTHONPATH', '')]))
+    cmd = [sys.executable, '-m', 'bogie_sim_ros.cli', 'wsp-test', TORQUE, '--controller',
+           'none', '--runs', '200', '--jobs', '2', '--set', 'friction_coefficient=0.05',
+           '--report', str(tmp_path / 'rep')]
+    proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                            text=True)
+    workers = []
+    try:
+        line = proc.stderr.readline()
+        assert 'run(s) on 2 job(s)' in line, line + proc.stderr.read()
+        deadline = time.monotonic() + 60.0
+        while len(workers) < 2 and time.monotonic() < deadline:
+            workers = _children(proc.pid)
+            time.sleep(0.05)   # polling /proc for the pool's start, not a synchronisation
+        assert len(workers) >= 2, workers
+        proc.kill()
+        proc.wait(timeout=20)
+        deadline = time.monotonic() + 30.0
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [w for w in workers if _alive(w)]
+        assert not left, f'workers {left} outlived their killed campaign'
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for w in workers:
+            if _alive(w):   # only a worker that outlived the test (a dead one's pid is free)
+                with contextlib.suppress(OSError):
+                    os.kill(w, signal.SIGKILL)
 
 
 @pytest.mark.parametrize('args, words', [

@@ -49,10 +49,34 @@ def run_task(task: dict) -> dict:
     return result
 
 
+PARENT_POLL = 0.5   # s between a worker's looks at whether the campaign's process still runs
+
+
 def _worker_init():
     # Ctrl-C is the parent's: it stops the campaign and writes the report of the runs done;
     # a worker interrupted in the middle of a run would only break the pool.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _exit_with_parent()
+
+
+def _exit_with_parent(poll=PARENT_POLL):
+    """End this worker within ``poll`` s of its parent process's end, however that ends.
+
+    A pool's workers wait on a queue whose pipe they hold both ends of, so a parent killed
+    without a chance to shut the pool down (SIGKILL, the OOM killer, a CI job's timeout) left
+    them waiting for ever, each holding its memory. A parent that ends makes the kernel give
+    its children a new parent: the change of ``getppid()`` is the sign, whatever the start
+    method (with ``forkserver`` the parent is the server, which ends with the campaign).
+    """
+    parent = os.getppid()
+
+    def watch():
+        while True:
+            time.sleep(poll)
+            if os.getppid() != parent:
+                os._exit(1)   # nothing of a run in progress is worth keeping: no one reads it
+
+    threading.Thread(target=watch, name='exit-with-parent', daemon=True).start()
 
 
 class _Progress:
