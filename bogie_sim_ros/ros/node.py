@@ -190,7 +190,7 @@ class BogieSimNode(Node):
 
     # ------------------------------------------------------------------ physics thread hooks
     def _before_step(self) -> None:
-        self._plant.publish_samples()   # sensor samples of the previous step
+        self.send_state(self._plant.sample_messages())   # sensor samples of the previous step
         received, last = False, None
         for intake in self._intakes:
             intake.poll()

@@ -109,11 +109,6 @@ class PlantTopics:
         self._samples_seen = samples
         return out
 
-    def publish_samples(self) -> None:
-        """Publish the sensor samples taken since the last call (physics thread, every step)."""
-        for publisher, message in self.sample_messages():
-            publisher.publish(message)
-
     def messages(self, sim, stamp) -> list:
         """Once per publish period: samples not yet out, and the brake cylinder pressures."""
         pressure = sim.plant.actuators.pressure
