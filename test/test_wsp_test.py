@@ -505,29 +505,26 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
     assert 'INCOMPLETE: interrupted after' in head
 
 
-def _children(pid):
-    """Return the live (not zombie) processes whose parent is ``pid`` (Linux /proc)."""
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f'/proc/{entry}/stat') as f:
-                # "pid (comm) state ppid ...": comm may hold spaces, the last ')' ends it
-                state, ppid = f.read().rsplit(')', 1)[1].split()[:2]
-        except OSError:
-            continue
-        if int(ppid) == pid and state != 'Z':
-            found.append(int(entry))
-    return found
+def _state_and_parent(pid):
+    """Return (state letter, parent pid) of process ``pid`` from /proc (Linux); None if gone."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            # "pid (comm) state ppid ...": comm may hold spaces, the last ')' ends it
+            state, ppid = f.read().rsplit(')', 1)[1].split()[:2]
+    except OSError:
+        return None
+    return state, int(ppid)
 
 
 def _alive(pid):
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
+    found = _state_and_parent(pid)
+    return found is not None and found[0] != 'Z'
+
+
+def _children(pid):
+    """Return the live (not zombie) processes whose parent is ``pid``."""
+    found = ((int(e), _state_and_parent(e)) for e in os.listdir('/proc') if e.isdigit())
+    return [child for child, sp in found if sp is not None and sp[0] != 'Z' and sp[1] == pid]
 
 
 @pytest.mark.skipif(not os.path.isdir('/proc'), reason='reads /proc (Linux)')
