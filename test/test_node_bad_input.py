@@ -104,13 +104,14 @@ def test_bad_commands_are_refused_named_and_change_nothing(client, node):
     n1 = len(odom)
     for k in range(len(BAD_COMMANDS['brake_torque'])):
         start = len(node.output())
-        for name, pub in pubs.items():
-            pub.publish(Float64(data=BAD_COMMANDS[name][k]))
         expected = [f'refused /wheelset_0/{name} = {bad[k]!r}: expected a finite value in '
                     for name, bad in BAD_COMMANDS.items()]
-        client.wait_for(lambda start=start, expected=expected: all(
-            e in node.output()[start:] for e in expected), timeout=5.0,
-            what=f'the refusals of round {k}')
+        # best-effort command subscriptions: a value is repeated (every 50 ms, inside the
+        # throttle) until its refusal shows
+        for (name, pub), e in zip(pubs.items(), expected, strict=True):
+            client.publish_until(pub, Float64(data=BAD_COMMANDS[name][k]),
+                                 lambda start=start, e=e: e in node.output()[start:],
+                                 timeout=5.0, what=f'the refusal of {name} in round {k}')
         # refused values published again within the throttle interval: no further warning
         for name, pub in pubs.items():
             pub.publish(Float64(data=BAD_COMMANDS[name][k]))

@@ -175,12 +175,15 @@ def test_brake_command_decelerates_the_wheel(client):
         client.wait_for(lambda n0=n0: len(omega) >= n0 + 10, what='free rolling')
         free = omega[-1][1].data - omega[-2][1].data   # per-period change while rolling
         t_pub = time.monotonic()
-        brake.publish(Float64(data=25_000.0))
         n1 = len(omega)
-        # 25 kN m on J_y = 112 kg m^2 changes omega by ~2 rad/s per 10 ms period
-        client.wait_for(lambda n1=n1, free=free: len(omega) > n1 + 1
-                        and omega[-1][1].data - omega[-2][1].data < free - 0.5,
-                        timeout=5.0, what='deceleration')
+        # 25 kN m on J_y = 112 kg m^2 changes omega by ~2 rad/s per 10 ms period. The node's
+        # command subscriptions are best effort (newest wins): a sample can be lost, so the
+        # command is repeated every 50 ms, as a controller does (a lost first one adds 50 ms
+        # to the printed latency, nothing to the assertion).
+        client.publish_until(brake, Float64(data=25_000.0),
+                             lambda n1=n1, free=free: len(omega) > n1 + 1
+                             and omega[-1][1].data - omega[-2][1].data < free - 0.5,
+                             timeout=5.0, what='deceleration')
         first = next(k for k in range(n1, len(omega))
                      if omega[k][1].data - omega[k - 1][1].data < free - 0.5)
         latencies.append(omega[first][0] - t_pub)
@@ -200,9 +203,10 @@ def test_speed_decelerates_under_brake(client):
     n0 = len(speed)
     client.wait_for(lambda: len(speed) >= n0 + 5, what='speed')
     v0 = speed[-1][1].data
-    brake.publish(Float64(data=10_000.0))
     n1 = len(speed)
-    client.wait_for(lambda: len(speed) >= n1 + 50, what='0.5 s of braking')
+    # repeated every 50 ms while braking (best-effort commands, as a controller sends them)
+    client.publish_until(brake, Float64(data=10_000.0), lambda: len(speed) >= n1 + 50,
+                         what='0.5 s of braking')
     v1 = speed[-1][1].data
     # 10 kN m / 0.425 m = 23.5 kN on 11.2 t: about 2 m/s^2, 1 m/s in 0.5 s
     assert 0.3 < v0 - v1 < 2.0

@@ -44,10 +44,27 @@ def _step(client, ns, n=1):
         assert client.call(Trigger, f'{ns}/step').success
 
 
+def _commanded(diags, **values):
+    """Return a predicate: the newest diagnostics of /plant wheelset_0 show these commands.
+
+    A paused node takes its commands at once (the valid ones wait for the next step) and
+    publishes its diagnostics when one changes.
+    """
+    def check():
+        for _, msg in reversed(diags):
+            for status in msg.status:
+                if status.name.endswith(f'{NS[1:]}/bogie_sim: wheelset_0'):
+                    keys = {kv.key: kv.value for kv in status.values}
+                    return all(keys.get(f'command.{k}') == f'{v}' for k, v in values.items())
+        return False
+    return check
+
+
 @pytest.mark.ros
 def test_demand_fills_the_cylinder_valves_hold_and_dump_it(sims):
     client, node, _ = sims
     pressure = client.record(Float64, f'{NS}/wheelset_0/brake_cylinder_pressure')
+    diags = client.record(DiagnosticArray, '/diagnostics')
     demand = client.publisher(Float64, f'{NS}/wheelset_0/brake_pressure_demand', RELIABLE_QOS)
     hold = client.publisher(Bool, f'{NS}/wheelset_0/hold_valve', RELIABLE_QOS)
     dump = client.publisher(Bool, f'{NS}/wheelset_0/dump_valve', RELIABLE_QOS)
@@ -66,9 +83,12 @@ def test_demand_fills_the_cylinder_valves_hold_and_dump_it(sims):
     client.wait_for(lambda: len(pressure) >= 100, what='pressure samples')
     full = pressure[-1][1].data
     assert full == pytest.approx(3.0e5, rel=0.02)
-    hold.publish(Bool(data=True))
-    dump.publish(Bool(data=True))
-    client.spin_for(0.05)
+    # the node's command subscriptions are best effort: each valve command is repeated
+    # until the node shows it, before the steps it must act in
+    client.publish_until(hold, Bool(data=True), _commanded(diags, hold_valve=True),
+                         what='the hold valve commanded')
+    client.publish_until(dump, Bool(data=True), _commanded(diags, dump_valve=True),
+                         what='the dump valve commanded')
     _step(client, NS, 20)                        # 0.2 s of dump (tau_vent 0.3 s)
     client.wait_for(lambda: pressure[-1][1].data < full, what='the dump')
     n = len(pressure)
@@ -77,8 +97,9 @@ def test_demand_fills_the_cylinder_valves_hold_and_dump_it(sims):
     # the vent of the default tau_vent = 0.3 s: after 0.21 s the pressure is e^-0.7 of full,
     # give or take a step (message timing in lock step)
     assert pressure[-1][1].data == pytest.approx(full * math.exp(-0.21 / 0.3), rel=0.05)
-    dump.publish(Bool(data=False))               # hold alone: the pressure stays
-    client.spin_for(0.05)
+    client.publish_until(dump, Bool(data=False),   # hold alone: the pressure stays
+                         _commanded(diags, hold_valve=True, dump_valve=False),
+                         what='the dump valve closed')
     _step(client, NS, 2)
     n = len(pressure)
     held = pressure[-1][1].data
