@@ -3,7 +3,7 @@ import csv
 import math
 from pathlib import Path
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -45,18 +45,36 @@ def test_circular_contact_values():
 
 @settings(max_examples=80, deadline=None)
 @given(aob=st.floats(min_value=0.1, max_value=10.0), nu=st.floats(min_value=0.0, max_value=0.5))
+@example(aob=0.1875, nu=0.4375)   # C11: the nu = 0.5 column falls here, the others rise
+@example(aob=0.139, nu=0.42)      # C11: the largest excursion on a dense grid
 def test_between_nodes_bounded_by_neighbours(aob, nu):
-    # The table is monotone in a/b for every nu column (all three coefficients rise with a/b,
-    # except C11 at nu = 0.5 whose dip 4.85 -> 4.80 PCHIP keeps without overshoot), so the
-    # interpolant at fixed nu must lie between the values of the two neighbouring nodes,
-    # themselves interpolated in nu. 1e-9 absorbs round-off.
+    # Each nu column is interpolated by PCHIP in log(a/b), which stays between the column's two
+    # neighbouring nodes (Fritsch-Carlson: monotone on every interval). The columns are then
+    # combined by the quadratic Lagrange weights w_j(nu), one of them negative between the
+    # nodes, so the value lies in sum_j w_j [lo_j, hi_j] (interval arithmetic) and need not lie
+    # between the two neighbours at the same nu: where the columns run opposite ways it dips
+    # below both (C11 at a/b 0.1-0.2, nu 0.4375: 4.3863 against 4.3956 and 4.3881). 1e-9
+    # absorbs round-off.
     nodes, _ = kalker_table()
     i = int(np.clip(np.searchsorted(nodes, aob), 1, len(nodes) - 1))
-    lo = kalker_coefficients(nodes[i - 1], nu)
-    hi = kalker_coefficients(nodes[i], nu)
+    columns = (0.0, 0.25, 0.5)
+    weights = [np.prod([(nu - c) / (cj - c) for c in columns if c != cj]) for cj in columns]
     val = kalker_coefficients(aob, nu)
     for k in range(3):
-        assert min(lo[k], hi[k]) - 1e-9 <= val[k] <= max(lo[k], hi[k]) + 1e-9
+        low = high = 0.0
+        for w, cj in zip(weights, columns, strict=True):
+            a, b = sorted((kalker_coefficients(nodes[i - 1], cj)[k],
+                           kalker_coefficients(nodes[i], cj)[k]))
+            low += w * (a if w >= 0.0 else b)
+            high += w * (b if w >= 0.0 else a)
+        assert low - 1e-9 <= val[k] <= high + 1e-9
+        # Beyond the two neighbours at this nu by the order of the table's own rounding: its
+        # values are printed to +-0.005 (0.11 % of 4.39). The bound is set from a dense grid
+        # (3001 a/b x 101 nu): the largest excursion is C11's, 0.0052 or 0.122 %, at a/b 0.139,
+        # nu 0.42 (calibrated: 0.2 % leaves margin for points between the grid's).
+        lo, hi = sorted((kalker_coefficients(nodes[i - 1], nu)[k],
+                         kalker_coefficients(nodes[i], nu)[k]))
+        assert lo * (1 - 2e-3) <= val[k] <= hi * (1 + 2e-3)
 
 
 def test_poisson_interpolation_quadratic():

@@ -104,7 +104,10 @@ def test_rates_and_sim_time_tracks_wall_clock(client):
     clock = records['/clock']
     sim = [seconds_from_stamp(c.clock) for _, c in clock]
     wall = [w for w, _ in clock]
-    ratio = (sim[-1] - sim[0]) / (wall[-1] - wall[0])
+    # least-squares slope over all ~2000 samples, not the two end samples: on a loaded machine
+    # one late receipt at an end moved the end-to-end ratio by 1 % (a fresh-clone run: 0.9893
+    # while the start and end medians below differed by 2.8 ms in 20 s)
+    ratio = statistics.linear_regression(wall, sim).slope
     # offset sim - wall at the start and the end (median over 1 s against receipt jitter)
     n = int(PUBLISH_RATE)
     start = statistics.median(s - w for s, w in zip(sim[:n], wall[:n], strict=True))
