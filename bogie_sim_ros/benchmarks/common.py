@@ -32,14 +32,23 @@ class Report:
         self.figures = {}
         self.details = {}
 
-    def add(self, name, value, unit=''):
-        """Record figure ``name`` (``value`` in ``unit``) and print it as one line."""
+    def add(self, name, value, unit='', target=None):
+        """Record figure ``name`` (``value`` in ``unit``) and print it as one line.
+
+        ``target``: the figure's target as ``('<=', 33.0)`` or ``('>=', 30.0)`` (same unit),
+        printed beside the value with whether it is met (doc/benchmarks.md lists the targets).
+        """
         self.figures[name] = {'value': value, 'unit': unit}
-        if isinstance(value, float):
-            text = f'{value:.4g}' if math.isfinite(value) else str(value)
-        else:
-            text = str(value)
-        print(f'{name}: {text} {unit}'.rstrip(), flush=True)
+        text = _format(value)
+        line = f'{name}: {text} {unit}'.rstrip()
+        if target is not None:
+            sense, bound = target
+            met = value <= bound if sense == '<=' else value >= bound
+            self.figures[name]['target'] = f'{sense} {bound:g}'
+            self.figures[name]['target_met'] = bool(met)
+            line += f'   (target {sense} {_format(bound)} {unit}'.rstrip()
+            line += f': {"met" if met else "NOT met"})'
+        print(line, flush=True)
 
     def detail(self, name, value):
         """Record ``value`` under ``name`` in the details (JSON only, not printed)."""
@@ -51,6 +60,11 @@ class Report:
             json.dump({'figures': self.figures, 'details': self.details}, f, indent=2)
             f.write('\n')
 
+
+def _format(value):
+    if isinstance(value, float):
+        return f'{value:.4g}' if math.isfinite(value) else str(value)
+    return str(value)
 
 
 def percentile(samples, p: float) -> float:
