@@ -43,7 +43,7 @@ class _IvpModel:
         self.nfev += 1
         q = y[:n].copy()
         u = y[n:].copy()
-        mdl.project_dependent(q, u, m.data)
+        mdl.project_dependent(q, u, m.data, self.work)
         loads = self.lam0.copy()
         w = self.work
         for k in range(self.passes):

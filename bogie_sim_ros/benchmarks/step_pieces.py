@@ -124,10 +124,10 @@ def _loop_creep_limited(n, h, model, commands, state, work, scratch, q0, u0, loa
 
 
 @njit
-def _loop_project(n, model, state, q0, u0, loads0, out0):
+def _loop_project(n, model, state, work, q0, u0, loads0, out0):
     for _ in range(n):
         _restore(state, q0, u0, loads0, out0)
-        mdl.project_dependent(state.q, state.u, model)
+        mdl.project_dependent(state.q, state.u, model, work)
 
 
 @njit
@@ -229,7 +229,7 @@ def measure_case(name, n=20000, repeats=5):
     res['velocity_update (solve + project)'] = _best(
         lambda k: _loop_velocity_update(k, h, md, cmd, st, work, *snap), n, repeats) - sub
     res['project_dependent'] = _best(
-        lambda k: _loop_project(k, md, st, *snap), n, repeats) - sub
+        lambda k: _loop_project(k, md, st, work, *snap), n, repeats) - sub
     res['copy_state'] = _best(lambda k: _loop_copy_state(k, st), n, repeats)
     res['creep_limited_update'] = _best(
         lambda k: _loop_creep_limited(k, h, md, cmd, st, work, scratch, *snap), n, repeats) - sub

@@ -45,9 +45,14 @@ from .model import (
     ST_OK,
     ST_TABLE_RANGE,
     assemble,
+    body_constraint_rows,
     copy_state,
+    copy_state_into,
     loads_from_multipliers,
+    nth_row,
     project_dependent,
+    start_state,
+    trial_state,
 )
 from .plant import plant_after_step, plant_before_step
 
@@ -79,7 +84,7 @@ CREEP_LIMIT_MARGIN = 1e-3
 
 
 @njit
-def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau):
+def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
     """Brake friction torques tau (N m): projected Gauss-Seidel on ``|tau_i| <= T_i``.
 
     ``W = h Bq A^-1 Bq^T`` is the Delassus matrix of the brakes and ``b = Bq (u + h a_0)`` the
@@ -99,11 +104,11 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau):
         Torque limits T_i, N m.
     tau : ndarray (nw,)
         Output.
+    W, bvec : ndarray (nw, nw), (nw,)
+        Storage.
     """
     nw = Bq.shape[0]
     n = Bq.shape[1]
-    W = np.empty((nw, nw))
-    bvec = np.empty(nw)
     for i in range(nw):
         s = 0.0
         for j in range(n):
@@ -136,12 +141,14 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
 
     ``(M + h D + h^2 K) a + C_q^T lambda = Q - h K u``, ``C_q a = Q_d`` (D: secant creep and
     flange damping, K: flange stiffness; implicit Euler in the velocities for both). The matrix
-    is block diagonal (one 6x6 block per body: those forces act within a body), so the system
-    is solved by blocks and the m x m Schur complement. The right-hand side carries one extra
-    column per brake (unit brake torque), for the brakes' friction problem
-    (:func:`_brake_friction_torques`). Then ``q += h u_new`` (symplectic Euler), the dependent
-    coordinates are projected onto the constraints and the multipliers mapped to the tread
-    normal loads (N).
+    is block diagonal (one 6x6 block per body: those forces act within a body), and so is the
+    m x m Schur complement ``C_q A^-1 C_q^T`` (each constraint acts within one body,
+    :func:`model_bodies.body_constraint_rows`): the system is solved by blocks, each block's
+    products over its own coordinates and rows (the products with the zeros elsewhere are left
+    out, not changed). The right-hand side carries one extra column per brake (unit brake
+    torque), for the brakes' friction problem (:func:`_brake_friction_torques`). Then
+    ``q += h u_new`` (symplectic Euler), the dependent coordinates are projected onto the
+    constraints and the multipliers mapped to the tread normal loads (N).
 
     Parameters
     ----------
@@ -152,7 +159,8 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     state : State
         Updated in place (q, u, tread_normal_loads, out).
     work : Work
-        An assembly of Eq. (4) at the state (:func:`model.assemble`), read only.
+        An assembly of Eq. (4) at the state (:func:`model.assemble`), read only; its solve
+        and projection storage is written.
     D, Q : ndarray
         The secant damping and the forces to solve with: ``work.D``, ``work.Q``, or those of a
         re-evaluated secant (:func:`_creep_limited_update`).
@@ -169,10 +177,14 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     n = NQB * nb
     m = C.shape[0]
     nr = 1 + nw            # right-hand sides: Q and one unit brake torque per wheelset
-    X = np.empty((n, nr + m))
-    blk = np.empty((NQB, NQB))
+    X, blk, S, L, acc_cols = work.X, work.blk, work.schur, work.lam, work.acc
+    for r in range(m):
+        for c in range(m):
+            S[r, c] = 0.0
     for b in range(nb):
         o = NQB * b
+        rc, rp = body_constraint_rows(model, b)
+        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
         for i in range(NQB):
             ku = 0.0
             for j in range(NQB):
@@ -181,36 +193,39 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
             X[o + i, 0] = Q[o + i] - h * ku
             for k in range(nw):
                 X[o + i, 1 + k] = Bq[k, o + i]
-            for k in range(m):
-                X[o + i, nr + k] = C[k, o + i]
-        if not gauss_solve(blk, X[o:o + NQB]):
+            for t in range(cnt):
+                X[o + i, nr + t] = C[nth_row(t, rc, rp), o + i]
+        if not gauss_solve(blk, X[o:o + NQB, 0:nr + cnt]):
             return ST_NONFINITE
-    # Schur complement S lambda = C X_rhs - [Q_d, 0...]
-    S = np.empty((m, m))
-    L = np.empty((m, nr))
-    for r in range(m):
-        for c in range(m):
-            acc = 0.0
-            for j in range(n):
-                acc += C[r, j] * X[j, nr + c]
-            S[r, c] = acc
-        for c in range(nr):
-            acc = 0.0
-            for j in range(n):
-                acc += C[r, j] * X[j, c]
-            L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
+        # this body's rows of the Schur complement S lambda = C X_rhs - [Q_d, 0...]
+        for t in range(cnt):
+            r = nth_row(t, rc, rp)
+            for t2 in range(cnt):
+                acc = 0.0
+                for j in range(o, o + NQB):
+                    acc += C[r, j] * X[j, nr + t2]
+                S[r, nth_row(t2, rc, rp)] = acc
+            for c in range(nr):
+                acc = 0.0
+                for j in range(o, o + NQB):
+                    acc += C[r, j] * X[j, c]
+                L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
     if not gauss_solve(S, L):
         return ST_NONFINITE
     # accelerations per right-hand side: a = X_rhs - X_C lambda
-    acc_cols = np.empty((n, nr))
-    for j in range(n):
-        for c in range(nr):
-            v = X[j, c]
-            for k in range(m):
-                v -= X[j, nr + k] * L[k, c]
-            acc_cols[j, c] = v
-    tau = np.empty(nw)
-    _brake_friction_torques(h, u, Bq, acc_cols, commands.brake_torque, tau)
+    for b in range(nb):
+        o = NQB * b
+        rc, rp = body_constraint_rows(model, b)
+        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+        for j in range(o, o + NQB):
+            for c in range(nr):
+                v = X[j, c]
+                for t in range(cnt):
+                    v -= X[j, nr + t] * L[nth_row(t, rc, rp), c]
+                acc_cols[j, c] = v
+    tau = work.tau
+    _brake_friction_torques(h, u, Bq, acc_cols, commands.brake_torque, tau, work.delassus,
+                            work.bvec)
     for i in range(nw):
         out[i, O_TB] = abs(tau[i])
     for j in range(n):
@@ -231,7 +246,7 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     for j in range(n):
         q[j] += h * u[j]
     status = ST_OK
-    if project_dependent(q, u, model) != 0:
+    if project_dependent(q, u, model, work) != 0:
         status = ST_TABLE_RANGE
     v_min = model.P[P_VMIN]
     for i in range(nw):
@@ -289,16 +304,20 @@ def _creep_limited_update(h, model, commands, state, work, scratch):
     model ``u_{k+1} = A / (B + mu N / u_k)``, contraction mu N / A < 1). Steps within friction
     (rolling, braking at a sliding slip that falls) take the one solve as before.
 
-    ``scratch`` (a Work) holds the assemblies at u_k: ``work`` is read again by the caller.
+    ``scratch`` (a Work) holds the assemblies at u_k (and the start and trial states in its
+    state storage): ``work`` is read again by the caller.
     """
-    start = copy_state(state)
+    start = start_state(scratch)
+    copy_state_into(state, start)
     st = _velocity_update(h, model, commands, state, work, work.D, work.Q)
     if st == ST_NONFINITE or not _creep_over_limit(model, state, work.D):
         return st
     n = state.u.shape[0]
-    Q2 = np.empty_like(work.Q)
-    trial = copy_state(start)
-    u_k = state.u.copy()
+    Q2 = scratch.Q2
+    trial = trial_state(scratch)
+    copy_state_into(start, trial)
+    u_k = scratch.uk
+    u_k[:] = state.u
     for _ in range(SECANT_ITERATIONS):
         trial.q[:] = start.q
         trial.u[:] = u_k
@@ -379,7 +398,8 @@ def extrapolated_step(h, model, commands, state, work, scratch):
     backwards. Returns the status code.
     """
     status = assemble(model, commands, state, work)
-    full = copy_state(state)
+    full = start_state(work)     # work's state storage: the solution of the full step
+    copy_state_into(state, full)
     st1 = _creep_limited_update(h, model, commands, full, work, scratch)
     st = _creep_limited_update(0.5 * h, model, commands, state, work, scratch)
     if st == ST_OK:
@@ -392,7 +412,7 @@ def extrapolated_step(h, model, commands, state, work, scratch):
     for j in range(q.shape[0]):
         q[j] = 2.0 * q[j] - full.q[j]
         u[j] = 2.0 * u[j] - full.u[j]
-    if project_dependent(q, u, model) != 0:
+    if project_dependent(q, u, model, work) != 0:
         return ST_TABLE_RANGE
     return status
 
@@ -428,11 +448,14 @@ else:
 
 
 @njit
-def run_steps(nsteps, order, h, args, time):
+def run_steps(nsteps, order, h, args, time, lift_in, lift_stride):
     """Run the step loop: up to ``nsteps`` fixed steps of h, to the first bad status.
 
     ``order`` 1: semi-implicit Euler, 2: extrapolated. ``args`` is the run's
-    :class:`StepArgs`; ``time`` the time (s of the run) at the first step.
+    :class:`StepArgs`; ``time`` the time (s of the run) at the first step. The wheel-lift
+    check (simulation.py) comes after step ``lift_in`` and then every ``lift_stride`` steps
+    (``lift_stride`` 0: none): the loop also stops after a check step whose tread normal loads
+    are not all >= 0, for the caller to judge.
 
     Per-step add-ons are called here, inside the compiled loop, at the marked points; each is
     an njit kernel over its own state arrays (the plant's and the adhesion's bundles).
@@ -467,7 +490,20 @@ def run_steps(nsteps, order, h, args, time):
         plant_after_step(h, plant, state.q)
         if status != ST_OK:
             break
+        if lift_stride > 0 and done == lift_in:
+            lift_in += lift_stride
+            if _any_load_negative(state.tread_normal_loads):
+                break
     return done, status
+
+
+@njit(inline='always')
+def _any_load_negative(loads):
+    for i in range(loads.shape[0]):
+        for k in range(loads.shape[1]):
+            if loads[i, k] < 0.0:
+                return True
+    return False
 
 
 class _Base:
@@ -485,11 +521,16 @@ class _Base:
         return StepArgs(self.model.data, commands, state, self.work, self.scratch, self.plant,
                         adhesion)
 
-    def run(self, state, commands, nsteps, time, adhesion):
+    #: True if run() stops after a wheel-lift check step with a negative load (run_steps)
+    stops_at_lift = False
+
+    def run(self, state, commands, nsteps, time, adhesion, lift_in=0, lift_stride=0):
         """Advance ``state`` in place by ``nsteps`` physics steps from ``time`` (s of the run).
 
         ``adhesion``: the adhesion hooks' arrays (AdhesionData). Returns (steps done, status
-        of the last step); it stops at the first status other than ST_OK.
+        of the last step); it stops at the first status other than ST_OK, and where
+        :attr:`stops_at_lift`, after a wheel-lift check step (``lift_in``, ``lift_stride``:
+        :func:`run_steps`) with a negative tread normal load.
         """
         raise NotImplementedError
 
@@ -501,13 +542,15 @@ class FixedStepIntegrator(_Base):
     Euler, three kernel calls per step; ``order`` 1 (``semi_implicit``): one call.
     """
 
+    stops_at_lift = True
+
     def __init__(self, model, dt, order=2, *, plant):
         super().__init__(model, plant)
         self.dt = float(dt)
         self.order = int(order)
         self._bound = None      # (state, commands, adhesion, their StepArgs)
 
-    def run(self, state, commands, nsteps, time, adhesion):
+    def run(self, state, commands, nsteps, time, adhesion, lift_in=0, lift_stride=0):
         """Advance by ``nsteps`` steps in one compiled loop (:func:`run_steps`).
 
         The arrays are bound once per (state, commands, adhesion): the bundles are immutable,
@@ -516,7 +559,8 @@ class FixedStepIntegrator(_Base):
         b = self._bound
         if b is None or b[0] is not state or b[1] is not commands or b[2] is not adhesion:
             b = self._bound = (state, commands, adhesion, self.bind(state, commands, adhesion))
-        done, st = run_steps(int(nsteps), self.order, self.dt, b[3], float(time))
+        done, st = run_steps(int(nsteps), self.order, self.dt, b[3], float(time), int(lift_in),
+                             int(lift_stride))
         self.nstep += done
         return done, st
 
@@ -540,8 +584,11 @@ class AdaptiveIntegrator(_Base):
         self.h = self.h_max
         self.nreject = 0
 
-    def run(self, state, commands, nsteps, time, adhesion):
-        """Advance by ``nsteps`` physics steps of ``dt``; returns (steps done, status)."""
+    def run(self, state, commands, nsteps, time, adhesion, lift_in=0, lift_stride=0):
+        """Advance by ``nsteps`` physics steps of ``dt``; returns (steps done, status).
+
+        The wheel-lift check is the caller's (:attr:`stops_at_lift` False).
+        """
         dt = self.dt
         for k in range(int(nsteps)):
             t = time + k * dt

@@ -46,14 +46,18 @@ from .constants import GRAVITY
 from .model_assembly import (
     assemble,
     copy_state,
+    copy_state_into,
     normal_loads_from_multipliers,
     project_dependent,
     spring_damper,
     spring_state,
+    start_state,
+    trial_state,
     zero_work,
 )
 from .model_bodies import (
     add_point_force,
+    body_constraint_rows,
     body_inertia,
     body_kinematics,
     body_mass_block,
@@ -63,8 +67,10 @@ from .model_bodies import (
     cross3,
     loads_from_multipliers,
     normal_load_map,
+    nth_row,
     point_jacobian,
     table_interp,
+    table_interp_held,
     track_shift,
     wheelset_constraints,
 )
@@ -202,6 +208,7 @@ __all__ = [
     'Work',
     'add_point_force',
     'assemble',
+    'body_constraint_rows',
     'body_inertia',
     'body_kinematics',
     'body_mass_block',
@@ -210,20 +217,25 @@ __all__ = [
     'choose_dependent_coordinates',
     'constraint_rows',
     'copy_state',
+    'copy_state_into',
     'creep_contact',
     'cross3',
     'flange_contact',
     'loads_from_multipliers',
     'normal_load_map',
     'normal_loads_from_multipliers',
+    'nth_row',
     'paper_topology',
     'point_jacobian',
     'project_dependent',
     'scalar_constants',
     'spring_damper',
     'spring_state',
+    'start_state',
     'table_interp',
+    'table_interp_held',
     'track_shift',
+    'trial_state',
     'vehicle_topology',
     'wheelset_constraints',
     'wheelset_contacts',
@@ -279,6 +291,7 @@ class Model:
         )
         self.data.P[P_XORIGIN] = topo.bodies[0][6]
         self.error_scale = (np.full(self.n_coords, 1e-4), np.full(self.n_coords, 1e-3))
+        self._project_work = None   # the storage of project(), made on first use
 
     @property
     def P(self) -> np.ndarray:  # noqa: N802 - ModelData.P (layout P_*): public
@@ -309,9 +322,12 @@ class Model:
     def new_work(self) -> Work:
         """Preallocated storage for :func:`assemble` (zeros, shapes of :data:`WORK_LAYOUT`)."""
         dims = {'n': self.n_coords, 'm': self.n_constraints, 'nw': self.nw, 'nb': self.nb,
-                'fields': N_MODEL_FIELDS, 'result': R_SIZE}
-        return Work(*[np.zeros(tuple(dims.get(d, d) for d in shape))
+                'fields': N_MODEL_FIELDS, 'result': R_SIZE, 'out': O_SIZE,
+                'nr': 1 + self.nw, 'ncol': 4 + self.nw}
+        work = Work(*[np.zeros(tuple(dims.get(d, d) for d in shape))
                       for _, shape in WORK_LAYOUT])
+        work.tkey[:] = np.nan       # no contact table look-up held yet
+        return work
 
     def new_commands(self) -> Commands:
         """Return new :class:`Commands`: all zero (mu is set per step), the global falling law."""
@@ -329,6 +345,7 @@ class Model:
         d = self.data
         q = np.zeros(n)
         u = np.zeros(n)
+        work = self.new_work()
         vals = np.empty(N_MODEL_FIELDS)
         dz = np.empty(5)
         dphi = np.empty(5)
@@ -343,9 +360,8 @@ class Model:
             u[o + IX] = speed
             if b < nw:
                 u[o + ISPIN] = omega0
-        project_dependent(q, u, d)
+        project_dependent(q, u, d, work)
         # spring reference offsets: zero deflection (beyond the preload) at t = 0
-        work = self.new_work()
         body_kinematics(d, q, u, work)
         d.spring_offset[:] = 0.0
         pa, pb, defl, rate = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -357,4 +373,6 @@ class Model:
 
     def project(self, state: State) -> int:
         """:func:`project_dependent` on ``state``; 1 if a wheelset left the table."""
-        return project_dependent(state.q, state.u, self.data)
+        if self._project_work is None:
+            self._project_work = self.new_work()
+        return project_dependent(state.q, state.u, self.data, self._project_work)

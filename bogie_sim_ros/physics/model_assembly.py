@@ -11,6 +11,7 @@ from ._jit import njit
 from .linalg import gauss_solve
 from .model_bodies import (
     add_point_force,
+    body_constraint_rows,
     body_inertia,
     body_kinematics,
     body_mass_block,
@@ -19,8 +20,10 @@ from .model_bodies import (
     constraint_rows,
     loads_from_multipliers,
     normal_load_map,
+    nth_row,
     point_jacobian,
     table_interp,
+    table_interp_held,
     track_shift,
     wheelset_constraints,
 )
@@ -212,7 +215,7 @@ def normal_loads_from_multipliers(q, model, lam, tread_normal_loads):
 
 
 @njit
-def project_dependent(q, u, model):  # noqa: C901, PLR0912 - one kernel: positions and velocities
+def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: positions and velocities
     """Put the state back on the constraints after a step (coordinate partitioning).
 
     Positions: the wheelset's vertical position and roll follow from its lateral displacement
@@ -225,75 +228,79 @@ def project_dependent(q, u, model):  # noqa: C901, PLR0912 - one kernel: positio
     equals solving the dependent velocities from the independent ones); where they have a kink
     - S1002's contact jump toward the flange root - it is the inelastic impact that a rigid
     contact makes, where recomputing only the dependent velocities would create energy.
-    Returns 1 if a wheelset left the table range.
+
+    Each constraint acts within one body (:func:`model_bodies.body_constraint_rows`) and M is
+    block diagonal, so ``M^-1 C_q^T`` and ``C_q M^-1 C_q^T`` are formed body by body over the
+    body's own rows (the products with the zeros elsewhere are left out, not changed). ``work``
+    gives the storage (its fields pC, pX, pS, pmu, rot, rvec, blk) and holds the table
+    look-ups (vals, dz, dphi, tkey: the next assembly at this position reuses them); the
+    assembly's own fields are not touched. Returns 1 if a wheelset left the table range.
     """
     nw = model.wheelset_parent.shape[0]
     nb = model.body_mass.shape[0]
-    n = NQB * nb
-    m = 2 * nw
-    for b in range(nb):
-        if model.body_pitch_fixed[b] != 0.0:
-            m += 1
-    vals = np.empty(N_MODEL_FIELDS)
-    dz = np.empty(5)
-    dphi = np.empty(5)
-    C = np.zeros((m, n))
+    m = work.pS.shape[0]
+    C, X, S, mu, blk = work.pC, work.pX, work.pS, work.pmu, work.blk
+    # C's non-zero pattern is the same at every call (constraint_rows writes the same entries),
+    # the rest stays the zero of new_work
     status = 0
     for i in range(nw):
         base = NQB * i
         yt, yt1, _ = track_shift(q[base + IX], model.P)
-        if table_interp(model.table_meta, model.table_data, q[base + IY] - yt, q[base + IYAW],
-                        vals, dz, dphi) != 0:
+        if table_interp_held(model, work, i, q[base + IY] - yt, q[base + IYAW]) != 0:
             status = 1
-        q[base + IZ] = vals[T_Z]
-        q[base + IROLL] = vals[T_PHI]
-        constraint_rows(base, yt1, dz, dphi, C, 2 * i)
+        q[base + IZ] = work.vals[i, T_Z]
+        q[base + IROLL] = work.vals[i, T_PHI]
+        constraint_rows(base, yt1, work.dz[i], work.dphi[i], C, 2 * i)
     row = 2 * nw
     for b in range(nb):
         if model.body_pitch_fixed[b] != 0.0:
             q[NQB * b + ISPIN] = 0.0
             C[row, NQB * b + ISPIN] = 1.0
             row += 1
-    # X = M^-1 C^T, body by body (M at the new position)
-    X = np.empty((n, m))
-    blk = np.empty((NQB, NQB))
-    R = np.empty((3, 3))
-    Rzx = np.empty((3, 3))
-    E = np.empty((3, 3))
-    Gb = np.empty((3, 3))
-    gdr = np.empty(3)
-    rates = np.zeros(3)
+    for r_ in range(m):
+        for c_ in range(m):
+            S[r_, c_] = 0.0
+    rot = work.rot
+    R, Rzx, E, Gb = rot[0], rot[1], rot[2], rot[3]
+    gdr, rates = work.rvec[0], work.rvec[1]
+    for k in range(3):
+        rates[k] = 0.0
     for b in range(nb):
-        o = NQB * b
-        touched = False
-        for r_ in range(NQB):
-            for c_ in range(m):
-                X[o + r_, c_] = C[c_, o + r_]
-                if C[c_, o + r_] != 0.0:
-                    touched = True
-        if not touched:
+        rc, rp = body_constraint_rows(model, b)
+        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+        if cnt == 0:
             continue      # no constraint acts on this body: its block of M^-1 C^T is zero
+        o = NQB * b
+        # X = M^-1 C^T for the body's rows (M at the new position)
+        for r_ in range(NQB):
+            for t in range(cnt):
+                X[o + r_, t] = C[nth_row(t, rc, rp), o + r_]
         body_rotation(q[o + IROLL], q[o + ISPIN], q[o + IYAW], R, Rzx, E, Gb, gdr, rates)
         body_mass_block(model.body_mass[b], model.body_inertia[b], Gb, blk, 0)
-        gauss_solve(blk, X[o:o + NQB])
-    S = np.empty((m, m))
-    mu = np.empty((m, 1))
-    for r_ in range(m):
-        acc = 0.0
-        for j in range(n):
-            acc += C[r_, j] * u[j]
-        mu[r_, 0] = acc
-        for c_ in range(m):
+        gauss_solve(blk, X[o:o + NQB, 0:cnt])
+        for t in range(cnt):
+            r_ = nth_row(t, rc, rp)
             acc = 0.0
-            for j in range(n):
-                acc += C[r_, j] * X[j, c_]
-            S[r_, c_] = acc
+            for j in range(o, o + NQB):
+                acc += C[r_, j] * u[j]
+            mu[r_, 0] = acc
+            for t2 in range(cnt):
+                acc = 0.0
+                for j in range(o, o + NQB):
+                    acc += C[r_, j] * X[j, t2]
+                S[r_, nth_row(t2, rc, rp)] = acc
     if gauss_solve(S, mu):
-        for j in range(n):
-            acc = 0.0
-            for c_ in range(m):
-                acc += X[j, c_] * mu[c_, 0]
-            u[j] -= acc
+        for b in range(nb):
+            rc, rp = body_constraint_rows(model, b)
+            cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+            if cnt == 0:
+                continue
+            o = NQB * b
+            for j in range(o, o + NQB):
+                acc = 0.0
+                for t in range(cnt):
+                    acc += X[j, t] * mu[nth_row(t, rc, rp), 0]
+                u[j] -= acc
     return status
 
 
@@ -302,3 +309,24 @@ def copy_state(state):
     """Return a copy of a :class:`State` (new arrays)."""
     return State(state.q.copy(), state.u.copy(), state.tread_normal_loads.copy(),
                  state.out.copy())
+
+
+@njit(inline='always')
+def copy_state_into(src, dst):
+    """Copy the arrays of State ``src`` into those of State ``dst`` (no allocation)."""
+    dst.q[:] = src.q
+    dst.u[:] = src.u
+    dst.tread_normal_loads[:] = src.tread_normal_loads
+    dst.out[:] = src.out
+
+
+@njit(inline='always')
+def start_state(work):
+    """Return the State on the start-of-step storage of ``work`` (sq, su, sloads, sout)."""
+    return State(work.sq, work.su, work.sloads, work.sout)
+
+
+@njit(inline='always')
+def trial_state(work):
+    """Return the State on the trial storage of ``work`` (tq, tu, tloads, tout)."""
+    return State(work.tq, work.tu, work.tloads, work.tout)

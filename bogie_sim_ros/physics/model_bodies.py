@@ -46,6 +46,25 @@ def table_interp(meta, data, y, psi, vals, dz, dphi):
                                   int(meta[5]), data, vals, dz, dphi, meta[6], meta[7])
 
 
+@njit(inline='always')
+def table_interp_held(model, work, i, y, psi):
+    """:func:`table_interp` of wheelset i into ``work.vals[i]``, ``dz[i]``, ``dphi[i]``.
+
+    A look-up at the point ``work.tkey[i]`` holds is not repeated (the same inputs give the
+    same values: the end-of-step projection's look-up serves the next assembly). Returns the
+    clamp flag.
+    """
+    key = work.tkey[i]
+    if key[0] == y and key[1] == psi:
+        return int(key[2])
+    flag = table_interp(model.table_meta, model.table_data, y, psi, work.vals[i], work.dz[i],
+                        work.dphi[i])
+    key[0] = y
+    key[1] = psi
+    key[2] = flag
+    return flag
+
+
 # ============================================================================ kinematics
 @njit
 def track_shift(x, P):
@@ -290,6 +309,33 @@ def constraint_rows(base, yaw_slope_x, dz, dphi, C, row):
 
 
 @njit(inline='always')
+def body_constraint_rows(model, b):
+    """Rows of C_q that act on body b: (first contact row or -1, fixed-pitch row or -1).
+
+    Each constraint acts within one body (assemble's order): wheelset i's two contact
+    constraints are rows 2 i and 2 i + 1, then one row per body with a fixed pitch. The
+    body's rows are ascending: ``rc, rc + 1, rp`` (those that exist).
+    """
+    nw = model.wheelset_parent.shape[0]
+    rc = 2 * b if b < nw else -1
+    rp = -1
+    if model.body_pitch_fixed[b] != 0.0:
+        rp = 2 * nw
+        for k in range(b):
+            if model.body_pitch_fixed[k] != 0.0:
+                rp += 1
+    return rc, rp
+
+
+@njit(inline='always')
+def nth_row(t, rc, rp):
+    """Return the t-th of a body's constraint rows (:func:`body_constraint_rows`)."""
+    if rc >= 0:
+        return rc + t if t < 2 else rp
+    return rp
+
+
+@njit(inline='always')
 def wheelset_constraints(i, model, q, u, work, row):
     """Table look-up, constraint rows (C_q, Q_d) and normal-load map of wheelset ``i``.
 
@@ -300,8 +346,7 @@ def wheelset_constraints(i, model, q, u, work, row):
     base = NQB * i
     vals, dz, dphi = work.vals[i], work.dz[i], work.dphi[i]
     yt, yt1, yt2 = track_shift(q[base + IX], model.P)
-    flag = table_interp(model.table_meta, model.table_data, q[base + IY] - yt, q[base + IYAW],
-                        vals, dz, dphi)
+    flag = table_interp_held(model, work, i, q[base + IY] - yt, q[base + IYAW])
     constraint_rows(base, yt1, dz, dphi, work.C, row)
     V = u[base + IX]
     etad = u[base + IY] - yt1 * V

@@ -68,8 +68,8 @@ State = namedtuple('State', [
 State.__doc__ = 'The integrated state and the outputs of the last step.'
 
 # Work: each field with its shape, in the dimensions n (coordinates), m (constraints), nw
-# (wheelsets), nb (bodies), 'fields' (N_MODEL_FIELDS) and 'result' (R_SIZE); allocated from
-# this list by Model.new_work
+# (wheelsets), nb (bodies), 'fields' (N_MODEL_FIELDS), 'result' (R_SIZE), 'out' (O_SIZE), 'nr'
+# (1 + nw right-hand sides) and 'ncol' (nr + 3); allocated from this list by Model.new_work
 WORK_LAYOUT = (
     ('M', ('n', 'n')),              # mass matrix
     ('D', ('n', 'n')),              # secant damping (creep, flange)
@@ -93,6 +93,39 @@ WORK_LAYOUT = (
     ('jac', (3, 6)),                # scratch: point Jacobian
     ('S', (3, 6)),                  # scratch: creep map
     ('result', ('result',)),        # scratch: result of one contact
+    # the contact table look-up in vals/dz/dphi: its (lateral displacement to the track, yaw)
+    # and its clamp flag, NaN when none; a look-up at the same point is not repeated (the
+    # projection's look-up at the end of a step is the next assembly's)
+    ('tkey', ('nw', 3)),
+    # storage of the velocity update (integrator._velocity_update): per body block the
+    # right-hand sides Q, one unit brake torque per wheelset, the body's own constraint rows
+    # (at most three: two contact constraints and a fixed pitch)
+    ('X', ('n', 'ncol')),
+    ('blk', (6, 6)),
+    ('schur', ('m', 'm')),
+    ('lam', ('m', 'nr')),
+    ('acc', ('n', 'nr')),
+    ('tau', ('nw',)),
+    ('delassus', ('nw', 'nw')),
+    ('bvec', ('nw',)),
+    # storage of the projection (model_assembly.project_dependent)
+    ('pC', ('m', 'n')),
+    ('pX', ('n', 3)),
+    ('pS', ('m', 'm')),
+    ('pmu', ('m', 1)),
+    ('rot', (4, 3, 3)),
+    ('rvec', (2, 3)),
+    # two states' storage: the start of a step and a trial state (integrator.py)
+    ('sq', ('n',)),
+    ('su', ('n',)),
+    ('sloads', ('nw', 2)),
+    ('sout', ('nw', 'out')),
+    ('tq', ('n',)),
+    ('tu', ('n',)),
+    ('tloads', ('nw', 2)),
+    ('tout', ('nw', 'out')),
+    ('uk', ('n',)),
+    ('Q2', ('n',)),
 )
 WORK_FIELDS = tuple(name for name, _ in WORK_LAYOUT)
 

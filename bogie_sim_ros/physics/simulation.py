@@ -141,7 +141,7 @@ class Simulation(CommandSetters, StateAccess):
             s = copy_state(self.state)
             s.tread_normal_loads[:] = loads
             run_steps(1, 1, 1e-9, self._integrator.bind(s, self.commands,
-                                                          self.adhesion.data_off), 0.0)
+                                                          self.adhesion.data_off), 0.0, 0, 0)
             loads[:] = s.tread_normal_loads
         self.state.tread_normal_loads[:] = loads
         self.state.out[:] = s.out
@@ -253,9 +253,11 @@ class Simulation(CommandSetters, StateAccess):
 
         Returns the steps done.
         """
+        stride = self._lift_check_steps
         try:
             done, st = self._integrator.run(self.state, self.commands, nsteps,
-                                            self._local_time, self.adhesion.data)
+                                            self._local_time, self.adhesion.data,
+                                            self._next_lift_check - self._steps, stride)
         except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError) as exc:
             self._steps += 1
             raise self._solver_fault(exc) from None
@@ -263,8 +265,13 @@ class Simulation(CommandSetters, StateAccess):
         if st != mdl.ST_OK:
             self._raise_fault(st)
         if self._steps >= self._next_lift_check:
-            self._next_lift_check = self._steps + self._lift_check_steps
-            self._check_wheel_lift()
+            # the checks passed within the run found every load >= 0 (the compiled loop stops
+            # after one that does not): only a check at the last step is left to judge here
+            last = self._next_lift_check + stride * ((self._steps - self._next_lift_check)
+                                                     // stride)
+            self._next_lift_check = last + stride
+            if last == self._steps:
+                self._check_wheel_lift()
         return done
 
     def advance(self, duration):
@@ -283,7 +290,10 @@ class Simulation(CommandSetters, StateAccess):
             nxt = self._next_event_steps()
             if nxt is not None:
                 chunk = min(chunk, nxt)
-            chunk = min(chunk, max(1, self._next_lift_check - self._steps))
+            if self._lift_since is not None or not self._integrator.stops_at_lift:
+                # a check that finds every load >= 0 ends a lift in progress: each is judged
+                # here (the compiled loop only stops at a negative one)
+                chunk = min(chunk, max(1, self._next_lift_check - self._steps))
             if (self.params['brake.shoe_friction_law'] == 'karwatzki'
                     and np.any(self._shoe_force >= 0.0)):
                 chunk = 1  # the shoe friction depends on the speed: re-evaluate every step
