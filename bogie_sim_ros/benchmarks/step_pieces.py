@@ -113,14 +113,14 @@ def _loop_assemble(n, model, commands, state, work):
 def _loop_velocity_update(n, h, model, commands, state, work, q0, u0, loads0, out0):
     for _ in range(n):
         _restore(state, q0, u0, loads0, out0)
-        itg._velocity_update(h, model, commands, state, work, work.D, work.Q)
+        itg._velocity_update(h, model, commands, state, work, work.D, work.Q, True)
 
 
 @njit
 def _loop_creep_limited(n, h, model, commands, state, work, scratch, q0, u0, loads0, out0):
     for _ in range(n):
         _restore(state, q0, u0, loads0, out0)
-        itg._creep_limited_update(h, model, commands, state, work, scratch)
+        itg._creep_limited_update(h, model, commands, state, work, scratch, True)
 
 
 @njit

@@ -50,6 +50,7 @@ from .model import (
     copy_state_into,
     loads_from_multipliers,
     nth_row,
+    outside_table,
     project_dependent,
     start_state,
     trial_state,
@@ -136,7 +137,7 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
 
 
 @njit
-def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0912 - one kernel: the block solve of Eq. (4) (see its docstring)
+def _velocity_update(h, model, commands, state, work, D, Q, project):  # noqa: C901, PLR0912 - one kernel: the block solve of Eq. (4) (see its docstring)
     """Solve Eq. (4) linearly implicitly for one step of h and update the state in place.
 
     ``(M + h D + h^2 K) a + C_q^T lambda = Q - h K u``, ``C_q a = Q_d`` (D: secant creep and
@@ -148,7 +149,7 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     out, not changed). The right-hand side carries one extra column per brake (unit brake
     torque), for the brakes' friction problem (:func:`_brake_friction_torques`). Then
     ``q += h u_new`` (symplectic Euler), the dependent coordinates are projected onto the
-    constraints and the multipliers mapped to the tread normal loads (N).
+    constraints (if ``project``) and the multipliers mapped to the tread normal loads (N).
 
     Parameters
     ----------
@@ -164,6 +165,9 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     D, Q : ndarray
         The secant damping and the forces to solve with: ``work.D``, ``work.Q``, or those of a
         re-evaluated secant (:func:`_creep_limited_update`).
+    project : bool
+        Project onto the constraints (:func:`model.project_dependent`); False where the caller
+        projects a combination of this solution (:func:`extrapolated_step`).
 
     Returns
     -------
@@ -246,7 +250,12 @@ def _velocity_update(h, model, commands, state, work, D, Q):  # noqa: C901, PLR0
     for j in range(n):
         q[j] += h * u[j]
     status = ST_OK
-    if project_dependent(q, u, model, work) != 0:
+    if project:
+        if project_dependent(q, u, model, work) != 0:
+            status = ST_TABLE_RANGE
+    elif outside_table(q, model) != 0:
+        # not projected: the range test of the projection alone (a step that crosses the
+        # table's edge in one of its solutions halts there)
         status = ST_TABLE_RANGE
     v_min = model.P[P_VMIN]
     for i in range(nw):
@@ -289,7 +298,7 @@ def _creep_over_limit(model, state, D):
 
 
 @njit
-def _creep_limited_update(h, model, commands, state, work, scratch):
+def _creep_limited_update(h, model, commands, state, work, scratch, project):
     """:func:`_velocity_update`, with the creep force implicit where it saturates.
 
     The linearly implicit step applies the creep force ``-D(u_0) u_new``: the secant at the
@@ -305,11 +314,12 @@ def _creep_limited_update(h, model, commands, state, work, scratch):
     (rolling, braking at a sliding slip that falls) take the one solve as before.
 
     ``scratch`` (a Work) holds the assemblies at u_k (and the start and trial states in its
-    state storage): ``work`` is read again by the caller.
+    state storage): ``work`` is read again by the caller. ``project``: as
+    :func:`_velocity_update`.
     """
     start = start_state(scratch)
     copy_state_into(state, start)
-    st = _velocity_update(h, model, commands, state, work, work.D, work.Q)
+    st = _velocity_update(h, model, commands, state, work, work.D, work.Q, project)
     if st == ST_NONFINITE or not _creep_over_limit(model, state, work.D):
         return st
     n = state.u.shape[0]
@@ -336,7 +346,7 @@ def _creep_limited_update(h, model, commands, state, work, scratch):
         state.u[:] = start.u
         state.tread_normal_loads[:] = start.tread_normal_loads
         state.out[:] = trial.out       # the contacts' outputs at u_k: the forces applied
-        st = _velocity_update(h, model, commands, state, work, scratch.D, Q2)
+        st = _velocity_update(h, model, commands, state, work, scratch.D, Q2, project)
         if st == ST_NONFINITE:
             return st
         change = 0.0
@@ -362,8 +372,14 @@ def semi_implicit_step(h, model, commands, state, work, scratch):
     coordinates are projected onto the constraints. Returns the status code. ``work`` holds the
     assembly, ``scratch`` (a second Work) the re-evaluated secants of a saturating creep force.
     """
+    return _semi_implicit(h, model, commands, state, work, scratch, True)
+
+
+@njit
+def _semi_implicit(h, model, commands, state, work, scratch, project):
+    """:func:`semi_implicit_step`, projected onto the constraints if ``project``."""
     status = assemble(model, commands, state, work)
-    st = _creep_limited_update(h, model, commands, state, work, scratch)
+    st = _creep_limited_update(h, model, commands, state, work, scratch, project)
     return st if st != ST_OK else status
 
 
@@ -390,7 +406,12 @@ def extrapolated_step(h, model, commands, state, work, scratch):
     The semi-implicit step is extrapolated as ``2 y(h/2 + h/2) - y(h)`` (the first extrapolated
     column of Deuflhard's linearly implicit Euler extrapolation, a Rosenbrock-type method; stiff
     decay is kept: the stability function tends to 0 for z -> -inf). The step of h and the
-    first step of h/2 start from the same state and share one assembly of Eq. (4).
+    first step of h/2 start from the same state and share one assembly of Eq. (4). Only the
+    state the second half step starts from and the extrapolated state are projected onto the
+    constraints: the projected coordinates (z, roll, a fixed pitch) of the two solutions
+    combined are set again by the last projection, and their velocity corrections (removing
+    an O(h^2) drift normal to constraints that differ by O(h^2) from the final ones) would
+    change the projected result by O(h^4) only.
 
     Where a brake changes between sticking and sliding within the step the two solutions
     are not comparable (the friction torque is non-smooth there) and the two half steps are
@@ -400,15 +421,18 @@ def extrapolated_step(h, model, commands, state, work, scratch):
     status = assemble(model, commands, state, work)
     full = start_state(work)     # work's state storage: the solution of the full step
     copy_state_into(state, full)
-    st1 = _creep_limited_update(h, model, commands, full, work, scratch)
-    st = _creep_limited_update(0.5 * h, model, commands, state, work, scratch)
+    st1 = _creep_limited_update(h, model, commands, full, work, scratch, False)
+    st = _creep_limited_update(0.5 * h, model, commands, state, work, scratch, True)
     if st == ST_OK:
-        st = semi_implicit_step(0.5 * h, model, commands, state, work, scratch)
+        st = _semi_implicit(0.5 * h, model, commands, state, work, scratch, False)
     if st != ST_OK or st1 != ST_OK:
         return st if st != ST_OK else st1
-    if brake_regime_changed(commands.brake_torque, state.out, full.out):
-        return status
     q, u = state.q, state.u
+    if brake_regime_changed(commands.brake_torque, state.out, full.out):
+        # the two half steps as they are
+        if project_dependent(q, u, model, work) != 0:
+            return ST_TABLE_RANGE
+        return status
     for j in range(q.shape[0]):
         q[j] = 2.0 * q[j] - full.q[j]
         u[j] = 2.0 * u[j] - full.u[j]

@@ -24,6 +24,7 @@ from .model_bodies import (
     point_jacobian,
     table_interp,
     table_interp_held,
+    table_outside,
     track_shift,
     wheelset_constraints,
 )
@@ -302,6 +303,17 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
                     acc += X[j, t] * mu[nth_row(t, rc, rp), 0]
                 u[j] -= acc
     return status
+
+
+@njit
+def outside_table(q, model):
+    """Return 1 if a wheelset at q is outside the contact table (the projection's flag)."""
+    for i in range(model.wheelset_parent.shape[0]):
+        base = NQB * i
+        yt, _, _ = track_shift(q[base + IX], model.P)
+        if table_outside(model.table_meta, q[base + IY] - yt, q[base + IYAW]) != 0:
+            return 1
+    return 0
 
 
 @njit

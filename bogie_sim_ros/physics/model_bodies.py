@@ -10,6 +10,7 @@ import math
 
 from . import contact_geometry as cg
 from ._jit import njit
+from .contact_table import yaw_of_u
 from .model_layout import (
     IROLL,
     ISPIN,
@@ -44,6 +45,17 @@ def table_interp(meta, data, y, psi, vals, dz, dphi):
         return 1
     return cg.table_lookup_kernel(y, psi, meta[0], meta[1], int(meta[2]), meta[3], meta[4],
                                   int(meta[5]), data, vals, dz, dphi, meta[6], meta[7])
+
+
+@njit(inline='always')
+def table_outside(meta, y, psi):
+    """Return 1 if (y, psi) is outside the grid ``meta`` describes (where table_interp clamps)."""
+    if not (math.isfinite(y) and math.isfinite(psi)):
+        return 1
+    y_hi = meta[0] + (int(meta[2]) - 1) * meta[1]
+    psi_lo = yaw_of_u(meta[3], meta[6], meta[7])[0]
+    psi_hi = yaw_of_u(meta[3] + (int(meta[5]) - 1) * meta[4], meta[6], meta[7])[0]
+    return 1 if (y < meta[0] or y > y_hi or psi < psi_lo or psi > psi_hi) else 0
 
 
 @njit(inline='always')

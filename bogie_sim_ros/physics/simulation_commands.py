@@ -264,16 +264,19 @@ class CommandSetters:
         c = self.commands
         c.traction_torque[:] = self._traction
         c.lateral_force[:] = self._lateral_held
-        # drop pulses that are over: a long run with many pulses must not slow down or grow
-        self._pulses = [pl for pl in self._pulses if t + 1e-12 < pl[1]]
-        for (t0, t1, w, f) in self._pulses:
-            if t0 <= t + 1e-12 < t1:
-                c.lateral_force[w] += f
-        for i in range(self.num_wheelsets):
-            if self._shoe_force[i] >= 0.0:
-                c.brake_torque[i] = self._shoe_torque(i, self._shoe_force[i])
-            else:
-                c.brake_torque[i] = self._brake_torque[i]
+        if self._pulses:
+            # drop pulses that are over: a long run with many pulses must not slow down or grow
+            self._pulses = [pl for pl in self._pulses if t + 1e-12 < pl[1]]
+            for (t0, t1, w, f) in self._pulses:
+                if t0 <= t + 1e-12 < t1:
+                    c.lateral_force[w] += f
+        # called before every step the node takes: whole-array copies, the per-wheelset
+        # shoe-force path only where one is given
+        c.brake_torque[:] = self._brake_torque
+        if self._shoe_force.max() >= 0.0:
+            for i in range(self.num_wheelsets):
+                if self._shoe_force[i] >= 0.0:
+                    c.brake_torque[i] = self._shoe_torque(i, self._shoe_force[i])
 
     def _shoe_torque(self, i, force):
         p = self.params
