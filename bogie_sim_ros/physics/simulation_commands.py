@@ -72,6 +72,7 @@ class CommandSetters:
         nw = self.num_wheelsets
         self._brake_torque = np.zeros(nw)
         self._shoe_force = np.full(nw, -1.0)  # < 0: brake given as torque
+        self._shoe_given = False    # a shoe force was ever set (else _shoe_force is all < 0)
         self._traction = np.zeros(nw)
         self._lateral_held = np.zeros(nw)
         self._pulses = []  # (t_start, t_end, wheelset, force)
@@ -117,6 +118,7 @@ class CommandSetters:
         The torque follows by the paper's Eq. 1 (brake.actuator 'torque').
         """
         self._shoe_force[i] = self._command('brake_shoe_force', i, force)
+        self._shoe_given = True
 
     def set_brake_pressure_demand(self, i, pressure):
         """Set the brake cylinder pressure demand of wheelset i (Pa gauge).
@@ -273,7 +275,7 @@ class CommandSetters:
         # called before every step the node takes: whole-array copies, the per-wheelset
         # shoe-force path only where one is given
         c.brake_torque[:] = self._brake_torque
-        if self._shoe_force.max() >= 0.0:
+        if self._shoe_given:
             for i in range(self.num_wheelsets):
                 if self._shoe_force[i] >= 0.0:
                     c.brake_torque[i] = self._shoe_torque(i, self._shoe_force[i])
