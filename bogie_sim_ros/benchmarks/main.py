@@ -11,7 +11,10 @@ Parts (in this order), one module each:
   solve and table look-up costs;
 * :mod:`.baseline`: the single-wheelset case with ``scipy.integrate.solve_ivp`` (RK45) at the
   same accuracy, as the wall-time ratio baseline / ours;
-* :mod:`.wsp_test`: throughput of ``bogie_sim wsp-test`` stops on all cores;
+* :mod:`.wsp_test`: throughput of ``bogie_sim wsp-test`` stops on all cores and on a Dask
+  ``LocalCluster`` of one and two workers;
+* :mod:`.first_stage` (``--first-stage TREE``): whole-process ``bogie_sim run`` of each paper
+  case side by side with an older tree, as the speed-up over it;
 * :mod:`.ros_figures` (skipped with ``--quick`` or ``--no-node``): the ROS node in a
   subprocess at real_time_factor 1.0, observed from this process: publish jitter, overruns,
   command latency, peak memory;
@@ -23,6 +26,7 @@ import os
 
 from .baseline import bench_baseline
 from .common import Report, load_average
+from .first_stage import bench_first_stage
 from .first_start import bench_first_start
 from .offline import (
     bench_cold_startup,
@@ -33,7 +37,7 @@ from .offline import (
     bench_steps,
 )
 from .ros_figures import bench_node
-from .wsp_test import bench_wsp_test
+from .wsp_test import bench_wsp_test, bench_wsp_test_dask
 
 __all__ = ['build_parser', 'main']
 
@@ -60,6 +64,10 @@ def build_parser():
     p.add_argument('--node-params-file', metavar='FILE',
                    help='a parameter file of the node runs, e.g. config/four_axle_vehicle.yaml '
                         '(the benchmark\'s own rates and real_time_factor 1 stay)')
+    p.add_argument('--first-stage', metavar='TREE',
+                   default=os.environ.get('BOGIE_SIM_FIRST_STAGE'),
+                   help='also run the paper cases side by side with the older tree TREE '
+                        '(a checkout; default: $BOGIE_SIM_FIRST_STAGE), see first_stage.py')
     p.add_argument('--json', metavar='FILE', help='also write the figures to FILE (JSON)')
     return p
 
@@ -84,6 +92,9 @@ def main(argv=None):
         bench_contact(rep, Simulation, args.quick)
         bench_baseline(rep, Simulation, args.quick)
         bench_wsp_test(rep, args.quick)
+        bench_wsp_test_dask(rep, args.quick)
+        if args.first_stage:
+            bench_first_stage(rep, args.first_stage, repeats=1 if args.quick else 3)
     if args.node_only or not (args.quick or args.no_node):
         prefix = tuple(args.node_prefix.split())
         params = tuple(args.node_param)

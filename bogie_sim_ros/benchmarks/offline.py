@@ -103,7 +103,7 @@ def bench_steps(rep, Simulation, quick):
     rep.add('single_wheelset_step_us_max', float(s1.max()), 'us')
     s2 = _step_samples(Simulation, 'paper_fig14.yaml', 4000 if quick else 12000)
     rep.add('two_wheelset_step_us_mean', float(s2.mean()), 'us')
-    rep.add('two_wheelset_step_us_p99', percentile(s2, 99), 'us')
+    rep.add('two_wheelset_step_us_p99', percentile(s2, 99), 'us', target=('<=', 60.0))
     rep.add('two_wheelset_step_us_max', float(s2.max()), 'us')
 
 
@@ -121,10 +121,10 @@ def bench_four_axle(rep, Simulation, quick):
     for i in range(sim.num_wheelsets):
         sim.set_brake_torque(i, 5000.0)
     wall, cpu = _timed_advance(sim, duration)
-    rep.add('four_axle_rtf', duration / wall, 'x')
+    rep.add('four_axle_rtf', duration / wall, 'x', target=('>=', 30.0))
     rep.add('four_axle_rtf_cpu', duration / cpu, 'x')
     samples = _step_samples(Simulation, 'four_axle_vehicle.yaml', 2000 if quick else 8000)
-    rep.add('four_axle_step_us_p50', percentile(samples, 50), 'us')
+    rep.add('four_axle_step_us_p50', percentile(samples, 50), 'us', target=('<=', 33.0))
     rep.add('four_axle_step_us_p99', percentile(samples, 99), 'us')
 
 

@@ -1,7 +1,12 @@
 """WSP test throughput: ``wsp_test_runs_per_minute`` (see doc/wsp_test.md)."""
+import sys
+
 from .common import config_path
 
-__all__ = ['bench_wsp_test']
+__all__ = ['bench_wsp_test', 'bench_wsp_test_dask']
+
+TARGET_RUNS_PER_MINUTE = 40.0
+SCENARIO = 'wsp_low_adhesion.yaml'
 
 
 def bench_wsp_test(rep, quick):
@@ -14,9 +19,36 @@ def bench_wsp_test(rep, quick):
     from ..wsp.campaign import default_jobs, runs_per_minute
 
     jobs = default_jobs()
-    res = runs_per_minute(str(config_path('wsp_low_adhesion.yaml')),
-                          runs=jobs if quick else 2 * jobs, jobs=jobs)
+    res = runs_per_minute(str(config_path(SCENARIO)), runs=jobs if quick else 2 * jobs,
+                          jobs=jobs)
     rep.detail('wsp_test_runs', res['runs'])
     rep.detail('wsp_test_jobs', res['jobs'])
     rep.detail('wsp_test_wall_s', res['wall_time'])
-    rep.add('wsp_test_runs_per_minute', res['runs_per_minute'], 'runs/min')
+    rep.add('wsp_test_runs_per_minute', res['runs_per_minute'], 'runs/min',
+            target=('>=', TARGET_RUNS_PER_MINUTE))
+
+
+def bench_wsp_test_dask(rep, quick, workers=(1, 2)):
+    """``wsp_test_runs_per_minute_dask_<k>``: the same stops on a Dask LocalCluster of k workers.
+
+    One single-threaded worker process per core given; two runs per worker (one with
+    ``--quick``), the workers' start-up (imports, numba cache load) included as in
+    :func:`bench_wsp_test`, the cluster's own start not. The target applies to the two-worker
+    figure (the machine's two cores).
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        print('bench: wsp_test_runs_per_minute_dask: dask.distributed is not installed',
+              file=sys.stderr)
+        return
+    from ..wsp.campaign import runs_per_minute
+
+    for k in workers:
+        with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            res = runs_per_minute(str(config_path(SCENARIO)), runs=k if quick else 2 * k,
+                                  jobs=k, client=client)
+        rep.detail(f'wsp_test_dask_{k}_wall_s', res['wall_time'])
+        rep.add(f'wsp_test_runs_per_minute_dask_{k}', res['runs_per_minute'], 'runs/min',
+                target=('>=', TARGET_RUNS_PER_MINUTE) if k == 2 else None)

@@ -587,12 +587,14 @@ __all__ += ['json_document']
 
 
 def runs_per_minute(scenario_path: str, runs: int | None = None, jobs: int | None = None,
-                    controller: str = 'builtin', overrides: dict | None = None) -> dict:
+                    controller: str = 'builtin', overrides: dict | None = None,
+                    client=None) -> dict:
     """Throughput of WSP test runs (the ``wsp_test_runs_per_minute`` benchmark figure).
 
     A campaign of ``runs`` stops (default: two per job) of ``scenario_path``'s own condition
     (no draws: every run is the scenario's stop) on ``jobs`` local processes (default: all
-    cores); the wall time covers the runs only, from the first submitted to the last done
+    cores), or on the Dask cluster of ``client`` (``jobs`` then only sets the default number
+    of runs); the wall time covers the runs only, from the first submitted to the last done
     (process start-up included), not the reference stop. Returns ``{'runs_per_minute',
     'runs', 'jobs', 'wall_time'}``.
     """
@@ -608,7 +610,7 @@ def runs_per_minute(scenario_path: str, runs: int | None = None, jobs: int | Non
               'index': k, 'overrides': {}, 'conditions': {}, 'record': False}
              for k in range(runs)]
     with sigterm_as_interrupt():
-        _execute_local(tasks, jobs, tasks_done.append)
+        execute(tasks, jobs, client, 'the benchmark\'s cluster', tasks_done.append)
     wall = time.monotonic() - t0
     failed = [r['error'] for r in tasks_done if r['failed']]
     if failed:
