@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+from cli_checks import REFUSED_FILES
 import pytest
 
 REPO = os.path.join(os.path.dirname(__file__), '..')
@@ -118,17 +119,6 @@ def test_run_keeps_everything_up_to_a_physical_halt(tmp_path):
     times = [float(row['time']) for row in _read_csv(out_csv)]
     assert len(times) == int(t_halt / 0.01 + 1e-9) + 1
     assert t_halt - 0.01 <= times[-1] < t_halt
-
-
-#: parameter files the node and `bogie_sim run` refuse alike (test_node_cli.py: the node half)
-REFUSED_FILES = {
-    'rates': ('physics_rate: 100.0\n    publish_rate: 1000.0\n',
-              "'publish_rate': 1000 Hz does not divide physics_rate 100 Hz"),
-    'other_model': ('model: single_wheelset\n    car_body:\n      mass: 40000.0\n',
-                    "'car_body.mass': not used by model 'single_wheelset'"),
-    'wake_margin': ('publish_rate: 1000.0\n    publish_wake_margin: 0.005\n',
-                    "'publish_wake_margin': 0.005 s is more than 0.1 of the publish period"),
-}
 
 
 @pytest.mark.parametrize('name', sorted(REFUSED_FILES))

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 
+from cli_checks import REFUSED_FILES
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.context import Context
@@ -393,17 +394,6 @@ def test_controller_restart_is_picked_up_again():
                     proc.kill()
                     proc.wait()
             client.close()
-
-
-#: the files test_cli.py refuses for `bogie_sim run`: the node refuses them with the same words
-REFUSED_FILES = {
-    'rates': ('physics_rate: 100.0\n    publish_rate: 1000.0\n',
-              "'publish_rate': 1000 Hz does not divide physics_rate 100 Hz"),
-    'other_model': ('model: single_wheelset\n    car_body:\n      mass: 40000.0\n',
-                    "'car_body.mass': not used by model 'single_wheelset'"),
-    'wake_margin': ('publish_rate: 1000.0\n    publish_wake_margin: 0.005\n',
-                    "'publish_wake_margin': 0.005 s is more than 0.1 of the publish period"),
-}
 
 
 @pytest.mark.parametrize('name', sorted(REFUSED_FILES))

@@ -6,6 +6,7 @@ at 3.8 bar: a demanded adhesion of 0.11) from 3 and 4 m/s, stops of a few second
 import json
 import os
 
+from cli_checks import one_line_error, run_wsp_cli
 import pytest
 
 from bogie_sim_ros.cli import main
@@ -33,19 +34,6 @@ wsp_programme:
       limits:
         extension_percent: 50.0
 """
-
-
-def _run_cli(args, capsys):
-    status = main(['wsp-test', *args])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def _one_line_error(err):
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1, err
-    assert 'Traceback' not in err
-    return lines[0]
 
 
 @pytest.fixture(scope='module')
@@ -131,7 +119,7 @@ def test_one_stop_with_two_controllers_is_each_ones_own_stop(tmp_path, capsys):
     A run is a function of its task alone, so the figures are bit-identical.
     """
     sets = ['--set', 'friction_coefficient=0.05', '--set', 'wsp_test.initial_speed=4.0']
-    status, _, err = _run_cli([PNEUMATIC, '--controller', 'builtin', '--controller', 'none',
+    status, _, err = run_wsp_cli([PNEUMATIC, '--controller', 'builtin', '--controller', 'none',
                                *sets, '--jobs', '1', '--json', str(tmp_path / 'both.json'),
                                '--report', str(tmp_path / 'rep')], capsys)
     assert status == 0, err
@@ -148,9 +136,9 @@ def test_one_stop_with_two_controllers_is_each_ones_own_stop(tmp_path, capsys):
 
 
 def test_a_controller_given_twice_is_refused(capsys):
-    status, _, err = _run_cli([PNEUMATIC, '--controller', 'none', '--controller', 'none'],
+    status, _, err = run_wsp_cli([PNEUMATIC, '--controller', 'none', '--controller', 'none'],
                               capsys)
-    assert status == 2 and 'given twice' in _one_line_error(err)
+    assert status == 2 and 'given twice' in one_line_error(err)
 
 
 # ----------------------------------------------------------------- the programme file
@@ -182,15 +170,15 @@ def test_bad_programme_is_one_line(tmp_path, capsys, text, words):
     path = tmp_path / 'bad.yaml'
     path.write_text(f'wsp_programme:\n  scenario: {PNEUMATIC}\n  initial_speeds: [3.0]\n'
                     f'  families: {{dry: {{}}}}\n' + text)
-    status, _, err = _run_cli([str(path), '--controller', 'none'], capsys)
+    status, _, err = run_wsp_cli([str(path), '--controller', 'none'], capsys)
     assert status == 2
-    line = _one_line_error(err)
+    line = one_line_error(err)
     assert words in line and 'bad.yaml' in line
 
 
 def test_programme_refuses_runs(capsys):
-    status, _, err = _run_cli([SHIPPED, '--runs', '3'], capsys)
-    assert status == 2 and 'a programme runs its own cases' in _one_line_error(err)
+    status, _, err = run_wsp_cli([SHIPPED, '--runs', '3'], capsys)
+    assert status == 2 and 'a programme runs its own cases' in one_line_error(err)
 
 
 def test_limit_figures_are_the_runs_own():

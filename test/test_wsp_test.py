@@ -9,6 +9,7 @@ import json
 import os
 import time
 
+from cli_checks import interruptible_cli_command, one_line_error, run_wsp_cli
 import numpy as np
 import pytest
 
@@ -31,12 +32,6 @@ PNEUMATIC = os.path.join(HERE, 'data', 'wsp_pneumatic_scenario.yaml')
 WET = 'friction_coefficient=0.05'
 
 
-def _run_cli(args, capsys):
-    status = main(['wsp-test', *args])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
 # ----------------------------------------------------------------- reference stop
 def test_dry_rail_no_extension_and_reference_matches_closed_form(tmp_path, capsys):
     """Demand below the dry adhesion.
@@ -47,7 +42,7 @@ def test_dry_rail_no_extension_and_reference_matches_closed_form(tmp_path, capsy
     below 1 % here).
     """
     out_json = tmp_path / 'run.json'
-    status, _out, err = _run_cli([TORQUE, '--controller', 'none', '--json', str(out_json),
+    status, _out, err = run_wsp_cli([TORQUE, '--controller', 'none', '--json', str(out_json),
                                  '--report', str(tmp_path / 'rep')], capsys)
     assert status == 0, err
     doc = json.loads(out_json.read_text())
@@ -108,7 +103,7 @@ def test_controller_none_locks_and_report_flags_it(tmp_path, capsys):
     locked; the residual is the initial build-up of the slide).
     """
     out_json = tmp_path / 'run.json'
-    status, out, err = _run_cli([TORQUE, '--controller', 'none', '--set',
+    status, out, err = run_wsp_cli([TORQUE, '--controller', 'none', '--set',
                                  'friction_coefficient=0.05', '--json', str(out_json),
                                  '--report', str(tmp_path / 'rep')], capsys)
     assert status == 0, err
@@ -135,7 +130,7 @@ def test_dry_rail_with_the_example_wsp(tmp_path, capsys):
     reference.py).
     """
     out_json = tmp_path / 'run.json'
-    status, _, err = _run_cli([PNEUMATIC, '--json', str(out_json)], capsys)
+    status, _, err = run_wsp_cli([PNEUMATIC, '--json', str(out_json)], capsys)
     assert status == 0, err
     run = json.loads(out_json.read_text())['runs'][0]
     assert abs(run['extension_percent']) < 1.0
@@ -197,7 +192,7 @@ def test_low_adhesion_without_wsp_locks_and_is_flagged(wet_stops):
 def test_misbehaving_controller_fails_its_runs_and_the_campaign_goes_on(
         tmp_path, capsys, controller, message):
     out_json = tmp_path / 'c.json'
-    status, _out, _err = _run_cli([PNEUMATIC, '--controller', controller, '--runs', '2',
+    status, _out, _err = run_wsp_cli([PNEUMATIC, '--controller', controller, '--runs', '2',
                                  '--jobs', '1', '--set', 'wsp_test.initial_speed=5.0',
                                  '--json', str(out_json), '--report', str(tmp_path / 'rep')],
                                 capsys)
@@ -212,8 +207,8 @@ def test_misbehaving_controller_fails_its_runs_and_the_campaign_goes_on(
 
 
 def test_controller_needs_the_valves(capsys):
-    status, _, err = _run_cli([TORQUE, '--controller', 'builtin'], capsys)
-    assert status == 2 and "brake.actuator: pneumatic" in _one_line_error(err)
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'builtin'], capsys)
+    assert status == 2 and "brake.actuator: pneumatic" in one_line_error(err)
 
 
 # ----------------------------------------------------------------- campaigns
@@ -244,7 +239,7 @@ def campaign_one_job(tmp_path_factory):
 def test_campaign_same_json_on_one_and_two_jobs(campaign_one_job, tmp_path, capsys):
     """20 runs, same seed: bit-identical JSON on 1 and 2 local processes."""
     path = tmp_path / 'c2.json'
-    status, _, err = _run_cli([*CAMPAIGN, '--jobs', '2', '--json', str(path), '--report',
+    status, _, err = run_wsp_cli([*CAMPAIGN, '--jobs', '2', '--json', str(path), '--report',
                                str(tmp_path / 'rep')], capsys)
     assert status == 0, err
     assert path.read_text() == campaign_one_job
@@ -270,7 +265,7 @@ def test_campaign_same_json_on_a_dask_cluster(campaign_one_job, tmp_path, capsys
     with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
                                   dashboard_address=None) as cluster:
         path = tmp_path / 'd.json'
-        status, _, err = _run_cli([*CAMPAIGN, '--scheduler', cluster.scheduler_address,
+        status, _, err = run_wsp_cli([*CAMPAIGN, '--scheduler', cluster.scheduler_address,
                                    '--json', str(path)], capsys)
     assert status == 0, err
     assert path.read_text() == campaign_one_job
@@ -302,32 +297,25 @@ def test_interrupted_campaign_reports_runs_done_as_incomplete(tmp_path):
 
 
 # ----------------------------------------------------------------- bad input
-def _one_line_error(err):
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1, err
-    assert 'Traceback' not in err
-    return lines[0]
-
-
 def test_unknown_controller(capsys, tmp_path):
-    status, _, err = _run_cli([TORQUE, '--controller', 'no_such_module:Wsp', '--report',
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'no_such_module:Wsp', '--report',
                                str(tmp_path / 'rep')], capsys)
     assert status == 2
-    assert 'no_such_module' in _one_line_error(err)
+    assert 'no_such_module' in one_line_error(err)
     assert not (tmp_path / 'rep').exists()   # no report of a test that never ran
-    status, _, err = _run_cli([TORQUE, '--controller', 'json:NoSuchClass'], capsys)
-    assert status == 2 and 'NoSuchClass' in _one_line_error(err)
-    status, _, err = _run_cli([TORQUE, '--controller', 'nonsense'], capsys)
-    assert status == 2 and 'MODULE:CLASS' in _one_line_error(err)
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'json:NoSuchClass'], capsys)
+    assert status == 2 and 'NoSuchClass' in one_line_error(err)
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'nonsense'], capsys)
+    assert status == 2 and 'MODULE:CLASS' in one_line_error(err)
 
 
 def test_scenario_without_stop_criterion(tmp_path, capsys):
     bad = tmp_path / 'nostop.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    model: two_wheelset\n'
                    'wsp_test:\n  ros__parameters:\n    brake:\n      torques: [6000.0]\n')
-    status, _, err = _run_cli([str(bad), '--controller', 'none'], capsys)
+    status, _, err = run_wsp_cli([str(bad), '--controller', 'none'], capsys)
     assert status == 2
-    assert 'stop criterion' in _one_line_error(err)
+    assert 'stop criterion' in one_line_error(err)
 
 
 @pytest.mark.parametrize('extra, words', [
@@ -344,19 +332,19 @@ def test_bad_scenario_block(tmp_path, capsys, extra, words):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    model: two_wheelset\n'
                    'wsp_test:\n  ros__parameters:\n' + extra)
-    status, _, err = _run_cli([str(bad), '--controller', 'none'], capsys)
+    status, _, err = run_wsp_cli([str(bad), '--controller', 'none'], capsys)
     assert status == 2
-    line = _one_line_error(err)
+    line = one_line_error(err)
     assert words in line and 'bad.yaml' in line
 
 
 def test_unreachable_scheduler(capsys, tmp_path):
     pytest.importorskip('distributed')
-    status, _, err = _run_cli([TORQUE, '--controller', 'none', '--runs', '2',
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'none', '--runs', '2',
                                '--scheduler', 'tcp://127.0.0.1:9', '--report',
                                str(tmp_path / 'rep')], capsys)
     assert status == 2
-    assert 'cannot reach the Dask scheduler' in _one_line_error(err)
+    assert 'cannot reach the Dask scheduler' in one_line_error(err)
     assert not (tmp_path / 'rep' / 'report.md').exists()
 
 
@@ -365,8 +353,8 @@ def test_runs_without_ranges(tmp_path, capsys):
     bad.write_text('/**:\n  ros__parameters:\n    model: two_wheelset\n'
                    'wsp_test:\n  ros__parameters:\n    brake:\n      torques: [6000.0]\n'
                    '    stop:\n      speed: 0.5\n')
-    status, _, err = _run_cli([str(bad), '--controller', 'none', '--runs', '3'], capsys)
-    assert status == 2 and 'ranges to draw from' in _one_line_error(err)
+    status, _, err = run_wsp_cli([str(bad), '--controller', 'none', '--runs', '3'], capsys)
+    assert status == 2 and 'ranges to draw from' in one_line_error(err)
 
 
 def test_controller_return_values_checked():
@@ -452,7 +440,7 @@ def test_low_adhesion_scenario_file_with_the_example_wsp(tmp_path, capsys):
     agrees with the closed form within 2 %.
     """
     out_json = tmp_path / 'run.json'
-    status, _, err = _run_cli([os.path.join(CONFIG, 'wsp_low_adhesion.yaml'), '--set',
+    status, _, err = run_wsp_cli([os.path.join(CONFIG, 'wsp_low_adhesion.yaml'), '--set',
                                'wsp_test.initial_speed=12.0', '--json', str(out_json)], capsys)
     assert status == 0, err
     run = json.loads(out_json.read_text())['runs'][0]
@@ -471,19 +459,13 @@ def test_ctrl_c_writes_the_report_of_the_runs_done(tmp_path):
     """
     import signal
     import subprocess
-    import sys
 
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [os.path.join(HERE, '..'), os.environ.get('PYTHONPATH', '')]))
     args = ['wsp-test', TORQUE, '--controller', 'none', '--runs', '200', '--jobs', '2',
             '--set', 'friction_coefficient=0.05',
             '--report', str(tmp_path / 'rep'), '--json', str(tmp_path / 'c.json')]
-    # SIGINT at its default, as in a terminal: a test runner started without job control
-    # (nohup, `cmd &` in a script) passes SIGINT on ignored, and the campaign keeps it so
-    cmd = [sys.executable, '-c',
-           'import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); '
-           f'sys.argv = ["bogie_sim", *{args!r}]; '
-           'runpy.run_module("bogie_sim_ros.cli", run_name="__main__")']
+    cmd = interruptible_cli_command(args)   # SIGINT at its default, as in a terminal
     proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True)
     try:
@@ -585,14 +567,14 @@ def test_killed_campaign_leaves_no_worker_behind(tmp_path):
 def test_bad_options(capsys, args, words):
     if '--controller' not in args:
         args = ['--controller', 'none', *args]
-    status, _, err = _run_cli([TORQUE, *args], capsys)
+    status, _, err = run_wsp_cli([TORQUE, *args], capsys)
     assert status == 2
-    assert words in _one_line_error(err)
+    assert words in one_line_error(err)
 
 
 def test_in_process_runs_say_their_transport(tmp_path, capsys):
     """Each run's JSON says how the controller was reached: 'process', no bag."""
-    status, _, _ = _run_cli([TORQUE, '--controller', 'none', '--json',
+    status, _, _ = run_wsp_cli([TORQUE, '--controller', 'none', '--json',
                              str(tmp_path / 'r.json')], capsys)
     assert status == 0
     run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
@@ -601,5 +583,5 @@ def test_in_process_runs_say_their_transport(tmp_path, capsys):
 
 
 def test_controller_ros_needs_the_valves(capsys):
-    status, _, err = _run_cli([TORQUE, '--controller', 'ros'], capsys)
-    assert status == 2 and "need 'brake.actuator: pneumatic'" in _one_line_error(err)
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'ros'], capsys)
+    assert status == 2 and "need 'brake.actuator: pneumatic'" in one_line_error(err)

@@ -11,29 +11,14 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
+from cli_checks import interruptible_cli_command, one_line_error, run_wsp_cli
 import pytest
-
-from bogie_sim_ros.cli import main
 
 HERE = os.path.dirname(__file__)
 TORQUE = os.path.join(HERE, 'data', 'wsp_torque_scenario.yaml')
 PNEUMATIC = os.path.join(HERE, 'data', 'wsp_pneumatic_scenario.yaml')
-
-
-def _run_cli(args, capsys):
-    status = main(['wsp-test', *args])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def _one_line_error(err):
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1, err
-    assert 'Traceback' not in err
-    return lines[0]
 
 
 # ----------------------------------------------------------------- output paths, before a run
@@ -50,9 +35,9 @@ def test_an_unwritable_output_is_refused_before_the_first_run(tmp_path, capsys, 
                      '--report', str(tmp_path / 'rep')],
             'report': ['--report', str(blocker / 'rep'),
                        '--json', str(tmp_path / 'x.json')]}[where]
-    status, out, err = _run_cli([TORQUE, '--controller', 'none', *args], capsys)
+    status, out, err = run_wsp_cli([TORQUE, '--controller', 'none', *args], capsys)
     assert status == 2
-    line = _one_line_error(err)
+    line = one_line_error(err)
     assert 'cannot' in line and ('x.json' in line if where == 'json' else 'rep' in line)
     assert out == ''
     assert not (tmp_path / 'rep').exists() and not (tmp_path / 'x.json').exists()
@@ -72,16 +57,16 @@ def test_a_brake_demand_the_plant_cannot_follow_is_one_line(tmp_path, capsys, de
     text = open(PNEUMATIC, encoding='utf-8').read().replace('pressures: [380000.0]', demand)
     bad = tmp_path / 'bad.yaml'
     bad.write_text(text)
-    status, _out, err = _run_cli([str(bad), '--controller', 'none'], capsys)
+    status, _out, err = run_wsp_cli([str(bad), '--controller', 'none'], capsys)
     assert status == 2
-    line = _one_line_error(err)
+    line = one_line_error(err)
     assert words in line and 'brake.pressures' in line and 'bad.yaml' in line
 
 
 def test_a_zero_torque_demand_is_one_line(capsys):
-    status, _out, err = _run_cli([TORQUE, '--controller', 'none', '--set',
+    status, _out, err = run_wsp_cli([TORQUE, '--controller', 'none', '--set',
                                   'wsp_test.brake.torques=[0.0]'], capsys)
-    assert status == 2 and 'gives no brake force' in _one_line_error(err)
+    assert status == 2 and 'gives no brake force' in one_line_error(err)
 
 
 # ----------------------------------------------------------------- signals
@@ -94,11 +79,7 @@ def _start_campaign(tmp_path, jobs, finishing):
     args = ['wsp-test', PNEUMATIC, '--controller', 'wsp_test_controllers:HangAfterWsp',
             '--runs', '12', '--jobs', str(jobs), '--set', 'wsp_test.initial_speed=3.0',
             '--report', str(tmp_path / 'rep'), '--json', str(tmp_path / 'c.json')]
-    # SIGINT at its default, as in a terminal (a runner without job control passes it ignored)
-    cmd = [sys.executable, '-c',
-           'import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); '
-           f'sys.argv = ["bogie_sim", *{args!r}]; '
-           'runpy.run_module("bogie_sim_ros.cli", run_name="__main__")']
+    cmd = interruptible_cli_command(args)   # SIGINT at its default, as in a terminal
     proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True)
     return proc, tickets
@@ -154,7 +135,7 @@ def test_a_stopped_campaign_keeps_every_finished_run_and_ends_at_once(tmp_path, 
 def earlier_report(tmp_path, capsys):
     """Write a complete report of a single stop (report.md and run.png) in tmp_path/rep."""
     rep = tmp_path / 'rep'
-    status, _, err = _run_cli([TORQUE, '--controller', 'none', '--set',
+    status, _, err = run_wsp_cli([TORQUE, '--controller', 'none', '--set',
                                'wsp_test.initial_speed=3.0', '--report', str(rep)], capsys)
     assert status == 0, err
     assert (rep / 'run.png').exists()
@@ -176,7 +157,7 @@ def test_ctrl_c_before_the_first_run_leaves_the_earlier_report(earlier_report, m
         raise KeyboardInterrupt
 
     monkeypatch.setattr(campaign, 'run_stop', interrupted)
-    status, _, _ = _run_cli([TORQUE, '--controller', 'none', '--report', str(rep)], capsys)
+    status, _, _ = run_wsp_cli([TORQUE, '--controller', 'none', '--report', str(rep)], capsys)
     assert status == 130
     assert (rep / 'report.md').read_text() == text
     assert (rep / 'run.png').exists()
