@@ -20,6 +20,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from bogie_sim_ros.ros.util import STATE_RECORD_QOS
+
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
 
@@ -29,9 +31,7 @@ CONFIG = REPO / 'config'
 NODE_START_TIMEOUT = 120.0
 
 # Reliable, deep enough that a test reading a burst of lock-step messages loses none.
-RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+RELIABLE_QOS = STATE_RECORD_QOS
 BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.VOLATILE)

@@ -500,9 +500,11 @@ def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
     """Record until SIGINT/SIGTERM (or --duration); return the exit status."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
+
+    from .util import COMMAND_RECORD_QOS, STATE_RECORD_QOS
 
     argv = list(sys.argv if args is None else args)
     prog = 'bogie_sim_record'
@@ -534,15 +536,6 @@ def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
     executor.add_node(node)
     bag = None
     status = 0
-    # State topics: reliable and deep, as the simulator publishes them, so none is lost.
-    reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-    # Commands are often published best effort, which a reliable reader does not match; a
-    # best-effort reader matches both.
-    best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                             reliability=ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.VOLATILE)
     try:
         known = simulator_topics(opts.wheelsets, opts.namespace, commands=True)
         if opts.topics:
@@ -570,7 +563,8 @@ def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
             others_best_effort = topic not in known and any(
                 info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
                 for info in node.get_publishers_info_by_topic(topic))
-            sub_qos = best_effort if command or others_best_effort else reliable
+            sub_qos = (COMMAND_RECORD_QOS if command or others_best_effort
+                       else STATE_RECORD_QOS)
             node.create_subscription(_message_class(name), topic, callback, sub_qos,
                                      raw=True)
         node.get_logger().info(f'recording {len(topics)} topics into {bag_path}')

@@ -15,7 +15,9 @@ from ..physics.params import ParamSpec, unit_text
 
 __all__ = [
     'COMMAND_QOS',
+    'COMMAND_RECORD_QOS',
     'STATE_QOS',
+    'STATE_RECORD_QOS',
     'angular_velocity_from_rates',
     'descriptor_for',
     'plain_value',
@@ -36,6 +38,17 @@ STATE_QOS = QoSProfile(
 # matched by both reliable and best-effort publishers; a lost sample is superseded by the next.
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+# Readers that keep every message (a recording, the graded run over ROS): state reliable as it
+# is published, with deep queues so none is lost; commands best effort, because a reliable reader
+# does not match the best-effort publishers commands often come from (a best-effort one matches
+# both).
+STATE_RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+COMMAND_RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
     reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
 

@@ -33,14 +33,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
 from ..physics.errors import ConfigError
 from ..wsp.bag import bag_topics
-from .util import COMMAND_QOS
+from .util import COMMAND_QOS, COMMAND_RECORD_QOS, STATE_RECORD_QOS
 
 __all__ = ['CONTROLLER_SILENCE', 'ControllerAbsentError', 'RosProcedure', 'SimulatorLostError',
            'SimulatorProcess']
@@ -121,14 +120,6 @@ def _recorder_priority() -> None:
     except (AttributeError, OSError):
         pass
 
-# Every state message counts (the bag is the record): deep queues, reliable as published.
-_STATE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
-# Commands come best effort (a reliable reader would not match those publishers).
-_COMMAND_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                              reliability=ReliabilityPolicy.BEST_EFFORT,
-                              durability=DurabilityPolicy.VOLATILE)
 
 
 class ControllerAbsentError(ConfigError):
@@ -266,7 +257,7 @@ class RosProcedure:
         for topic, msg_type in follow.items():
             self.node.create_subscription(
                 msg_type, topic, self._make_callback(topic),
-                _COMMAND_SUB_QOS if msg_type is Bool else _STATE_SUB_QOS)
+                COMMAND_RECORD_QOS if msg_type is Bool else STATE_RECORD_QOS)
         name = 'brake_pressure_demand' if self.pneumatic else 'brake_torque'
         self.demand_topics = [f'{self.ns}/wheelset_{i}/{name}' for i in range(nw)]
         self._demand_pubs = [self.node.create_publisher(Float64, t, COMMAND_QOS)
