@@ -94,3 +94,22 @@ def test_wheelset_status_values_name_both_rails():
     values = {kv.key: kv.value for kv in status.values}
     assert values['friction_coefficient_left'] == '0.05'
     assert values['friction_coefficient_right'] == '0.3'
+
+
+def test_the_parameters_show_the_values_in_use_where_others_set_them(domain):
+    # A named characteristic sets k_A, k_S, fall_A and fall_B from one source (param_schema:
+    # Polach 2005 Table 2, wet row: 0.30, 0.10, 0.40, 0.20); the wake margin not given is
+    # bounded by a tenth of the publish period (params.WAKE_MARGIN_FRACTION: 1e-4 s at
+    # 1000 Hz, below the 5e-4 s default). `ros2 param get` must show those, not the schema's
+    # defaults (1, 1, 1, 0 and 5e-4).
+    names = ['adhesion.k_A', 'adhesion.k_S', 'adhesion.fall_A', 'adhesion.fall_B',
+             'publish_wake_margin']
+    # in a namespace of its own: the module's node runs on the same domain
+    args = ['-r', '__ns:=/named', '-p', 'adhesion.characteristic:=polach_wet',
+            '-p', 'publish_rate:=1000.0']
+    with (NodeProcess(domain, ros_args=args) as proc,
+          started_client(domain, ['/named/wheelset_0/adhesion'], proc) as client):
+        shown = client.get_parameters('/named' + NODE, names)
+    assert shown == pytest.approx({'adhesion.k_A': 0.30, 'adhesion.k_S': 0.10,
+                                   'adhesion.fall_A': 0.40, 'adhesion.fall_B': 0.20,
+                                   'publish_wake_margin': 1e-4}, rel=1e-12)

@@ -10,7 +10,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 
 from ..physics.errors import ConfigError
-from ..physics.params import MODEL_DEFAULTS, PARAMETERS, validate_value
+from ..physics.params import MODEL_DEFAULTS, PARAMETERS, resolve_params, validate_value
 from .util import descriptor_for, plain_value, ros_parameter, ros_type_for
 
 __all__ = ['accept_parameters', 'declare_simulation_parameters']
@@ -89,8 +89,14 @@ def declare_simulation_parameters(node, sources: dict) -> dict:
     """
     overrides = _checked_overrides(node, sources)
     model = overrides.get('model', PARAMETERS['model'].default)
+    # What the run uses where a value not given follows from others (a named
+    # adhesion.characteristic's set, the wake margin bounded by the publish period): declared
+    # so, `ros2 param get` shows the value in use, not the schema's default.
+    resolved = resolve_params(overrides)
     for name, spec in PARAMETERS.items():
         default = spec.default if spec.default is not None else MODEL_DEFAULTS[model][name]
+        if name not in overrides:
+            default = resolved[name]
         descriptor = descriptor_for(spec, default)
         if isinstance(default, list) and not default:
             # An empty list carries no element type: declare the type, then set [] so that
