@@ -280,7 +280,7 @@ def _read_profile_text(source):
     return blob.decode('utf-8', errors='replace')
 
 
-def read_profile_points(path):  # noqa: C901, PLR0912 - to split
+def read_profile_points(path):
     """Read (lateral, vertical) points in mm from a CSV or SIMPACK ``.prw``/``.prr`` file.
 
     CSV: two columns (lateral, vertical) in mm separated by commas, semicolons, tabs or blanks; one
@@ -298,59 +298,74 @@ def read_profile_points(path):  # noqa: C901, PLR0912 - to split
     """
     source = os.fspath(path)
     lines = _read_profile_text(source).splitlines()
-    meta = {}
-    rows = []
     simpack = source.lower().endswith(('.prw', '.prr')) or any(
         ln.strip().startswith('point.begin') for ln in lines[:200])
     if simpack:
-        inside = False
-        begin_line = end_line = None
-        for lineno, ln in enumerate(lines, start=1):
-            s = ln.split('!', 1)[0].strip()
-            if not s:
-                continue
-            if s.startswith('point.begin'):
-                inside, begin_line = True, lineno
-                continue
-            if s.startswith('point.end'):
-                if not inside:
-                    raise ConfigError(f'{source}: line {lineno}: point.end without point.begin')
-                inside, end_line = False, lineno
-                continue
-            if inside:
-                rows.append(_parse_row(s, source, lineno))
-            elif '=' in s:
-                key, val = (p.strip() for p in s.split('=', 1))
-                meta[key] = val.strip("'")
-        if begin_line is None:
-            raise ConfigError(f'{source}: no point.begin ... point.end block (not a SIMPACK '
-                              f'profile?)')
-        if end_line is None:
-            # a truncated file: its last points may be cut anywhere, so it is not used
-            raise ConfigError(f'{source}: the point block opened at line {begin_line} has no '
-                              f'point.end (truncated file?)')
-        x, z = _as_xy(rows, source)
-        if _meta_float(meta, 'mirror.y', source) == 1:
-            x = -x
-        if _meta_float(meta, 'mirror.z', source) == 1:
-            z = -z
-        x = x + _meta_float(meta, 'shift.y', source)
-        z = z + _meta_float(meta, 'shift.z', source)
-        f = _meta_float(meta, 'units.len.f', source, 1000.0)
-        x, z = x * 1000.0 / f, z * 1000.0 / f       # to mm whatever the file's length unit
+        x, z, meta = _simpack_points(lines, source)
     else:
-        for k, ln in enumerate(lines):
-            s = ln.strip()
-            if not s or s.startswith('#'):
-                continue
-            try:
-                rows.append(_parse_row(s, source, k + 1))
-            except ConfigError:
-                if rows or k > 0:   # only the first non-empty line may be a header
-                    raise
-        x, z = _as_xy(rows, source)
+        (x, z), meta = _csv_points(lines, source), {}
     _check_points(x, z, source)
     return x, z, meta
+
+
+def _simpack_block(lines, source):
+    """Return (rows, meta) of a SIMPACK file: the point block's rows and the header values."""
+    meta = {}
+    rows = []
+    inside = False
+    begin_line = end_line = None
+    for lineno, ln in enumerate(lines, start=1):
+        s = ln.split('!', 1)[0].strip()
+        if not s:
+            continue
+        if s.startswith('point.begin'):
+            inside, begin_line = True, lineno
+        elif s.startswith('point.end'):
+            if not inside:
+                raise ConfigError(f'{source}: line {lineno}: point.end without point.begin')
+            inside, end_line = False, lineno
+        elif inside:
+            rows.append(_parse_row(s, source, lineno))
+        elif '=' in s:
+            key, val = (p.strip() for p in s.split('=', 1))
+            meta[key] = val.strip("'")
+    if begin_line is None:
+        raise ConfigError(f'{source}: no point.begin ... point.end block (not a SIMPACK '
+                          f'profile?)')
+    if end_line is None:
+        # a truncated file: its last points may be cut anywhere, so it is not used
+        raise ConfigError(f'{source}: the point block opened at line {begin_line} has no '
+                          f'point.end (truncated file?)')
+    return rows, meta
+
+
+def _simpack_points(lines, source):
+    """Return (x, z, meta) of a SIMPACK file, mirrored, shifted and in mm."""
+    rows, meta = _simpack_block(lines, source)
+    x, z = _as_xy(rows, source)
+    if _meta_float(meta, 'mirror.y', source) == 1:
+        x = -x
+    if _meta_float(meta, 'mirror.z', source) == 1:
+        z = -z
+    x = x + _meta_float(meta, 'shift.y', source)
+    z = z + _meta_float(meta, 'shift.z', source)
+    f = _meta_float(meta, 'units.len.f', source, 1000.0)
+    return x * 1000.0 / f, z * 1000.0 / f, meta      # to mm whatever the file's length unit
+
+
+def _csv_points(lines, source):
+    """Return (x, z) of a two-column text file; only its first non-empty line may be a header."""
+    rows = []
+    for k, ln in enumerate(lines):
+        s = ln.strip()
+        if not s or s.startswith('#'):
+            continue
+        try:
+            rows.append(_parse_row(s, source, k + 1))
+        except ConfigError:
+            if rows or k > 0:
+                raise
+    return _as_xy(rows, source)
 
 
 def _parse_row(s, source, lineno):
