@@ -233,29 +233,14 @@ def _bag_dir(report, json_path):
     return 'wsp_test_bags'
 
 
-def run(args):  # noqa: C901, PLR0912 - to split
+def run(args):
     """Run the sub-command (``args`` from :func:`add_arguments`)."""
     started = time.monotonic()   # the report's wall time is the command's, not the runs'
     from .campaign import Terminated, WspTestError
-    from .controllers import check_controller_spec
-    from .report import (
-        clear_in_progress,
-        command_wall_time,
-        mark_in_progress,
-        write_json,
-        write_report,
-    )
-    from .runner import check_runnable
+    from .report import clear_in_progress, command_wall_time, mark_in_progress
 
     programme, scenario, controllers = _load(args)
-    _check_args(args, controllers, programme)
-    for name in controllers:
-        if name != ROS:
-            check_controller_spec(name)
-        if args.grade is None:
-            for sc in ([c['scenario'] for c in programme.cases] if programme else [scenario]):
-                check_runnable(sc, name)
-    _check_outputs(args)
+    _check_before_runs(args, programme, scenario, controllers)
     if args.report:
         mark_in_progress(args.report, args.scenario)
     try:
@@ -274,6 +259,29 @@ def run(args):  # noqa: C901, PLR0912 - to split
             return 128 + signal.SIGTERM
         raise
     result['command_wall_time'] = command_wall_time(started)
+    _write_outputs(args, result)
+    return _finish(result)
+
+
+def _check_before_runs(args, programme, scenario, controllers) -> None:
+    """Refuse (ConfigError) what would fail only after the runs: options, controllers, outputs."""
+    from .controllers import check_controller_spec
+    from .runner import check_runnable
+
+    _check_args(args, controllers, programme)
+    for name in controllers:
+        if name != ROS:
+            check_controller_spec(name)
+        if args.grade is None:
+            for sc in ([c['scenario'] for c in programme.cases] if programme else [scenario]):
+                check_runnable(sc, name)
+    _check_outputs(args)
+
+
+def _write_outputs(args, result) -> None:
+    """Write the report and the JSON; the in-progress mark goes whatever happens."""
+    from .report import clear_in_progress, write_json, write_report
+
     try:
         if args.report:
             write_report(args.report, result)
@@ -282,6 +290,12 @@ def run(args):  # noqa: C901, PLR0912 - to split
     finally:
         if args.report:
             clear_in_progress(args.report)
+
+
+def _finish(result) -> int:
+    """Print the summary and the ending; return the exit status."""
+    from .campaign import Terminated
+
     for line in _summary_lines(result):
         print(line)
     s = result['summary']

@@ -189,7 +189,7 @@ def _split_overrides(overrides):
     return sim, block
 
 
-def load_scenario(path: str, overrides: dict | None = None) -> Scenario:  # noqa: C901, PLR0912, PLR0915 - to split
+def load_scenario(path: str, overrides: dict | None = None) -> Scenario:
     """Read and check a scenario file.
 
     ``overrides``: ``{name: value}`` of ``--set`` (simulator names, or ``wsp_test.<name>``
@@ -201,28 +201,7 @@ def load_scenario(path: str, overrides: dict | None = None) -> Scenario:  # noqa
     """
     from ..physics.params import resolve_params
 
-    sim_over, block_over = _split_overrides(overrides)
-    params, given = {}, {}
-    for node_key, section in read_params_sections(path):
-        if node_key == WSP_TEST_SECTION:
-            for name, value in section.items():
-                try:
-                    given[name] = validate_block_value(name, value)
-                except ConfigError as exc:
-                    raise ConfigError(f'{path}: {exc}') from None
-            continue
-        for name, value in section.items():
-            try:
-                params[name] = validate_value(name, value)
-            except ConfigError as exc:
-                raise ConfigError(f'{path}: {exc}') from None
-    for name, value in sim_over.items():
-        params[name] = validate_value(name, value)
-    for name, value in block_over.items():
-        try:
-            given[name] = validate_block_value(name, value)
-        except ConfigError as exc:
-            raise ConfigError(f'--set wsp_test.{name}: {exc}') from None
+    params, given = _read_sections(path, overrides)
     if not given:
         raise ConfigError(f"{path}: no '{WSP_TEST_SECTION}' section (a WSP test scenario needs "
                           "'wsp_test: ros__parameters:' with the brake demand and the stop "
@@ -238,13 +217,48 @@ def load_scenario(path: str, overrides: dict | None = None) -> Scenario:  # noqa
         block['initial_speed'] = resolved['initial_speed']
     if block['slide_threshold'] is None:
         block['slide_threshold'] = resolved['skid_slip_threshold']
+    _check_stop(path, block)
+    num_axles = _num_axles(resolved)
+    _check_demand_kind(path, resolved, block, num_axles)
+    _check_demand(path, resolved, block, num_axles)
+    _check_levels_and_ranges(path, block)
+    return Scenario(path=str(path), params=params, block=block, num_axles=num_axles)
+
+
+def _read_sections(path, overrides):
+    """Return (simulator parameters, given wsp_test values) of the file and ``--set``, checked."""
+    sim_over, block_over = _split_overrides(overrides)
+    params, given = {}, {}
+    for node_key, section in read_params_sections(path):
+        check = validate_block_value if node_key == WSP_TEST_SECTION else validate_value
+        into = given if node_key == WSP_TEST_SECTION else params
+        for name, value in section.items():
+            try:
+                into[name] = check(name, value)
+            except ConfigError as exc:
+                raise ConfigError(f'{path}: {exc}') from None
+    for name, value in sim_over.items():
+        params[name] = validate_value(name, value)
+    for name, value in block_over.items():
+        try:
+            given[name] = validate_block_value(name, value)
+        except ConfigError as exc:
+            raise ConfigError(f'--set wsp_test.{name}: {exc}') from None
+    return params, given
+
+
+def _check_stop(path, block: dict) -> None:
+    """Refuse a scenario without a stop criterion below its initial speed."""
     if block['stop.speed'] is None:
         raise ConfigError(f"{path}: no stop criterion: set wsp_test 'stop.speed' (m/s; the "
                           'stop ends when the vehicle speed falls below it)')
     if block['stop.speed'] >= block['initial_speed']:
         raise ConfigError(f"{path}: wsp_test 'stop.speed' {block['stop.speed']:g} m/s is not "
                           f"below the initial speed {block['initial_speed']:g} m/s")
-    num_axles = _num_axles(resolved)
+
+
+def _check_demand_kind(path, resolved: dict, block: dict, num_axles: int) -> None:
+    """Refuse a demand of neither or both kinds, of the wrong length or for the other actuator."""
     torques, pressures = block['brake.torques'], block['brake.pressures']
     if bool(torques) == bool(pressures):
         raise ConfigError(f"{path}: give the brake demand as wsp_test 'brake.torques' (N m) "
@@ -262,7 +276,10 @@ def load_scenario(path: str, overrides: dict | None = None) -> Scenario:  # noqa
     if torques and actuator == 'pneumatic':
         raise ConfigError(f"{path}: wsp_test 'brake.torques' needs 'brake.actuator: torque' "
                           "(the model's actuator is 'pneumatic'); give 'brake.pressures'")
-    _check_demand(path, resolved, block, num_axles)
+
+
+def _check_levels_and_ranges(path, block: dict) -> None:
+    """Refuse repeated slip levels and campaign ranges that are not [low, high] or incomplete."""
     levels = block['slip_levels']
     keys = [level_key(v) for v in levels]   # the JSON keys
     if not levels or len(set(keys)) != len(keys):
@@ -281,7 +298,6 @@ def load_scenario(path: str, overrides: dict | None = None) -> Scenario:  # noqa
     if any(zone_ranges) and 'adhesion_zones.start' not in PARAMETERS:
         raise ConfigError(f'{path}: wsp_test campaign zones need the adhesion zones '
                           '(parameters adhesion_zones.*), which this version lacks')
-    return Scenario(path=str(path), params=params, block=block, num_axles=num_axles)
 
 
 def _check_demand(path, resolved: dict, block: dict, num_axles: int) -> None:
