@@ -516,8 +516,8 @@ def _log_time(output, message):
 def test_a_namesake_is_refused_and_the_running_node_stays():
     """A second node of the same name is refused in one line, exit status 2; the first runs on.
 
-    The second waits for discovery (until DISCOVERY_SETTLE s after its creation) before it
-    publishes anything, so the running node never sees a namesake of its own window.
+    The first node's instance claim is older (bogie_sim_ros.ros.namesake): the second refuses
+    itself, the first only logs it.
     """
     domain = pick_domain_id()
     with NodeProcess(domain) as first:

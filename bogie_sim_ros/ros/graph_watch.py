@@ -9,20 +9,16 @@
   callback takes), holding the GIL the physics thread needs every millisecond.
 * A publisher on a command topic of a wheelset the model lacks (``wheelset_5/brake_torque`` on
   a one-wheelset model): nothing subscribes there; :class:`GraphWatch` warns once per topic.
-* A node of the same full name already running (:func:`namesake_running`): both would publish
-  ``/clock`` and the state topics, interleaved; the second refuses to start.
+
+A node of the same full name already running is :mod:`.namesake`'s concern.
 """
 import re
-import threading
-import time
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
-__all__ = ['GRAPH_PERIOD', 'GraphWatch', 'namesake_running', 'type_name']
+__all__ = ['GRAPH_PERIOD', 'GraphWatch', 'type_name']
 
 GRAPH_PERIOD = 1.0          # s wall between two looks at the graph
-DISCOVERY_SETTLE = 5.0      # s after the node's creation: others' nodes are discovered
-DISCOVERY_POLL = 0.05       # s between two looks while waiting for it
 
 _WHEELSET_TOPIC = re.compile(r'wheelset_(\d+)/([A-Za-z0-9_]+)')
 
@@ -109,23 +105,3 @@ class GraphWatch:
         # a publisher that went and comes back is warned about again
         self._warned = seen
 
-
-def namesake_running(node, created: float, settle: float = DISCOVERY_SETTLE,
-                     stop: threading.Event | None = None) -> bool:
-    """Return True if another node of ``node``'s full name is in the graph.
-
-    A node sees itself in its graph at once, the others only once discovery has exchanged the
-    participants' announcements and the node names (seconds, longer for a node that has been
-    running for a while, and longer on a busy machine). So the graph is watched until a
-    namesake shows up or ``settle`` s have passed since the node was created (``created``:
-    time.monotonic); the simulation's construction usually took longer than that already, and
-    costs no wait. A set ``stop`` (a signal) ends the wait at once.
-    """
-    fqn = node.get_fully_qualified_name()
-    deadline = created + settle
-    wait = stop if stop is not None else threading.Event()
-    while True:
-        if node.get_fully_qualified_node_names().count(fqn) >= 2:
-            return True
-        if time.monotonic() >= deadline or wait.wait(DISCOVERY_POLL):
-            return False

@@ -170,10 +170,8 @@ def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 
                   f'compiled kernels are in {cache_root()}', file=sys.stderr)
             return 0  # (the finally clause stops what was started)
         if not stop.is_set():
-            # A namesake is refused before anything is published: discovery is waited for
-            # until DISCOVERY_SETTLE s after the node's creation (the simulation's build counts
-            # towards it). Looking again while running would need a tie-breaker the graph does
-            # not give: the running node would see the newcomer as its namesake too.
+            # A namesake running already: refused before the first message if its claim came
+            # during the build (or within about a second); else while running (below).
             node.refuse_namesake(stop)
         if not stop.is_set():
             node.start()
@@ -191,6 +189,7 @@ def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 
             gc.freeze()
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
+            node.refuse_namesake()  # an older namesake seen late (slow discovery): exit 2
         if node.error is not None:
             # the physics thread died: do not keep a node up that only looks alive
             print(f'{PROG}: error: physics thread stopped: {node.error!r}', file=sys.stderr)

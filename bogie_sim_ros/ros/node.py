@@ -6,8 +6,6 @@ as :mod:`.wheelset_topics`) and ``/diagnostics`` (:mod:`.diagnostics`). The exec
 by :func:`.main.main`) runs the services and parameter changes; they hand their work to the
 physics thread, so it happens between two steps.
 """
-import time
-
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
@@ -18,7 +16,8 @@ from ..physics.params import DEFAULT_NODE_NAME, PARAMETERS, brief, resolve_param
 from .adhesion_topics import AdhesionTopics
 from .commands import COMMANDS, CommandIntake, torque_commands
 from .diagnostics import Diagnostics
-from .graph_watch import DISCOVERY_SETTLE, GraphWatch, namesake_running
+from .graph_watch import GraphWatch
+from .namesake import NamesakeGuard
 from .parameters import accept_parameters, declare_simulation_parameters
 from .plant_topics import PLANT_COMMANDS, PlantTopics
 from .runner import PhysicsRunner, RunnerHooks, executor_priority, use_realtime_scheduling
@@ -71,7 +70,8 @@ class BogieSimNode(Node):
     def __init__(self, node_name: str = DEFAULT_NODE_NAME, *, start_paused: bool = False,
                  param_sources: dict | None = None, **kwargs):
         super().__init__(node_name, **kwargs)
-        self._created = time.monotonic()  # discovery of a namesake runs from here
+        # first: a running namesake's claim then comes in while the simulation is built
+        self._namesakes = NamesakeGuard(self)
         self._running = False  # parameters other than runtime ones are frozen once True
         self._last_published = None  # s, simulation time of the newest published state
         given = declare_simulation_parameters(self, dict(param_sources or {}))
@@ -135,25 +135,27 @@ class BogieSimNode(Node):
         return self._runner.error
 
     # ------------------------------------------------------------------ lifecycle
-    def refuse_namesake(self, stop=None, wait: bool = True) -> None:
-        """Raise ConfigError if a node of this full name is already running.
+    def refuse_namesake(self, stop=None) -> None:
+        """Raise ConfigError if a node of this full name runs and stays rather than this one.
 
-        Two nodes of one name interleave their /clock and state topics.
-
-        Waits for discovery up to 5 s after the node's creation; ``stop`` (threading.Event,
-        set by a signal) ends the wait. With ``wait`` False, one look at the graph as it is.
+        Two nodes of one name interleave their /clock and state topics; the one that started
+        running first stays (:mod:`.namesake`). Before :meth:`start`, waits at most
+        :data:`.namesake.FIRST_LOOK_WAIT` s for a claim under way (``stop``, set by a signal,
+        ends the wait); once running, one look: call it again and again.
         """
-        settle = DISCOVERY_SETTLE if wait else 0.0
-        if namesake_running(self, self._created, settle=settle, stop=stop):
+        older = self._namesakes.older_namesake(stop)
+        if older is not None:
             fqn = self.get_fully_qualified_name()
             raise ConfigError(
                 f"a node named '{fqn}' is already running in ROS domain "
-                f'{self.context.get_domain_id()}: stop it, or start this one under another '
-                f'name or namespace (--ros-args -r __node:=<name> or -r __ns:=/<namespace>)')
+                f'{self.context.get_domain_id()} ({older.describe()}): stop it, or start this '
+                f'one under another name or namespace (--ros-args -r __node:=<name> or '
+                f'-r __ns:=/<namespace>)')
 
     def start(self) -> None:
         """Publish the initial state and start the physics thread."""
         self._running = True
+        self._namesakes.claim()
         self.publish_state()
         self._runner.start()
 
