@@ -63,7 +63,7 @@ def wagons():
             print(a.output(), b.output())
             raise
         # Both nodes started: the physics thread publishes /diagnostics only after the initial
-        # (t = 0) state went out (a node may wait up to 5 s for a namesake before it starts).
+        # (t = 0) state went out (a node may wait about a second for a namesake's claim first).
         client.wait_for(lambda: {f'{A}: simulator', f'{B}: simulator'} <= {
             s.name for _, m in rec['diag'] for s in m.status}, timeout=60.0, what='both started')
         client.spin_for(0.2)  # let the initial (t = 0) state published at start-up come in

@@ -6,6 +6,7 @@ import contextlib
 import math
 import os
 import random
+import re
 import subprocess
 import sys
 import tempfile
@@ -316,6 +317,28 @@ def _report_node(rep, suffix: str, duration: float, obs: dict) -> None:
     rep.add(f'load_average_1min_after_node{suffix}', obs['load_after'])
 
 
+# the node's log lines that end its construction: "simulation ready after ..." (a start over
+# a second), then always the configuration line; rcutils stamps them with the system clock
+_READY_LINE = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[[^]]*\]: (simulation ready after |\S+ '
+                         r'\(\d+ wheelset\(s\)\) at )')
+
+
+def _report_ready_to_first_message(rep, log_path, first_ns: int) -> None:
+    """``node_ready_to_first_message_s``: the node's "ready" log line to its first message.
+
+    What the node does between its construction and its first message (the namesake check,
+    the first publish); the first message's DDS receive stamp and the log line's stamp are
+    both system clock.
+    """
+    with open(log_path, encoding='utf-8', errors='replace') as f:
+        match = _READY_LINE.search(f.read())
+    if match is None:
+        rep.detail('node_ready_to_first_message_s', 'no ready line in the node log')
+        return
+    rep.add('node_ready_to_first_message_s', first_ns * 1e-9 - float(match.group(1)), 's',
+            target=('<=', 1.0))
+
+
 def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=(),
                params_file=None):
     """Observe the node at real_time_factor 1.0, 100 Hz publish, for ``duration`` s.
@@ -350,6 +373,10 @@ def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=
             raise RuntimeError('no messages from the node within 60 s')
         t_first = time.perf_counter()
         rep.add(f'node_first_message_s{suffix}', t_first - t_launch, 's')
+        if not suffix:
+            with client.lock:
+                first_ns = min(client.omega[0][0], client.diag[0][0])
+            _report_ready_to_first_message(rep, log.name, first_ns)
         rep.detail(f'observer_scheduling{suffix}', client.scheduling)
         with load:
             obs = _measure(client, proc, duration, t_first, rep, suffix)
