@@ -16,7 +16,8 @@ the claim arrived during its start-up (the usual case: discovery runs while the 
 built), or while running if discovery was slow, in which case what it published in the meantime
 went out interleaved with the older node's messages (that is the price of not waiting for
 discovery). A node still starting (no claim yet) is younger than any running one. The node that
-stays only logs the newcomer, which refuses itself.
+stays only logs a newcomer whose claim it received (one that got as far as running): the
+newcomer refuses itself.
 
 Before the first message the node waits at most :data:`FIRST_LOOK_WAIT` s, and only while the
 graph shows a namesake whose claim has not arrived: a running namesake's claim follows its
