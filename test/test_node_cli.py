@@ -435,7 +435,8 @@ def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
     (root / 'bogie_sim_ros').mkdir(parents=True)
     if phase == 'kernels':
         for entry in Path(cache.cache_root()).glob('*_table_*.npz'):
-            shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
+            if cache.load_arrays(entry, {}) is not None:   # not an older version's entry
+                shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
         marker = 'compiling the numeric kernels'
     else:
         marker = 'building contact table'
