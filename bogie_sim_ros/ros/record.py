@@ -496,28 +496,89 @@ def _close_bag(bag, bag_path, prog: str, status: int) -> int:
     return status
 
 
-def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
-    """Record until SIGINT/SIGTERM (or --duration); return the exit status."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+def _subscribe_all(node, bag, topics, known, last_write):
+    """Subscribe to every topic of ``topics``, each message written to ``bag`` as it comes."""
     from rclpy.qos import ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
     from .util import COMMAND_RECORD_QOS, STATE_RECORD_QOS
 
-    argv = list(sys.argv if args is None else args)
-    prog = 'bogie_sim_record'
+    receiving = []
+    for topic, name in topics.items():
+        def callback(data, topic=topic):
+            bag.write(topic, time.time_ns(), data)
+            last_write[0] = time.monotonic()
+            if not receiving:
+                # one line when the first message is in: a matched reader is not yet a
+                # delivering one (the writer matches it on its own, later), so a harness
+                # waits for this before counting on the recording
+                receiving.append(topic)
+                print(f'receiving: first message on {topic}', flush=True)
+        command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
+        others_best_effort = topic not in known and any(
+            info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+            for info in node.get_publishers_info_by_topic(topic))
+        sub_qos = COMMAND_RECORD_QOS if command or others_best_effort else STATE_RECORD_QOS
+        node.create_subscription(_message_class(name), topic, callback, sub_qos, raw=True)
+
+
+def _record(node, executor, opts, bag_path, stop, on_bag):
+    """Record until ``stop``, --duration, then the --drain; ``on_bag(bag)`` once it exists."""
+    known = simulator_topics(opts.wheelsets, opts.namespace, commands=True)
+    if opts.topics:
+        topics = _resolve_types(node, executor, opts.topics, known, opts.discovery_timeout,
+                                stop)
+    else:
+        topics = simulator_topics(opts.wheelsets, opts.namespace, commands=opts.commands)
+    try:
+        bag = BagWriter(bag_path, topics, flush_interval=opts.flush_interval)
+    except Exception as exc:  # noqa: BLE001 - rosbags' WriterError, OSError...: one line
+        raise ValueError(f'cannot create the bag {bag_path}: {exc}') from None
+    on_bag(bag)
+    last_write = [time.monotonic()]
+    _subscribe_all(node, bag, topics, known, last_write)
+    node.get_logger().info(f'recording {len(topics)} topics into {bag_path}')
+    _say_ready_when_matched(node, executor, opts, stop)
+    end = time.monotonic() + opts.duration if opts.duration > 0.0 else float('inf')
+    while not stop.is_set() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
+        bag.flush_if_due()
+    # --drain: what the readers hold already goes into the bag before it closes (bounded:
+    # a publisher that never pauses must not keep the recorder from ending)
+    drain_end = time.monotonic() + MAX_DRAIN
+    while (opts.drain > 0.0 and time.monotonic() - last_write[0] < opts.drain
+           and time.monotonic() < drain_end):
+        executor.spin_once(timeout_sec=0.01)
+        bag.flush_if_due()
+
+
+def _parse_command_line(argv, prog):
+    """Return (options, None) or (None, exit status) after a one-line error."""
+    from rclpy.utilities import remove_ros_args
+
     try:
         own = remove_ros_args(argv)[1:]
     except Exception as exc:  # noqa: BLE001 - rcl's parse errors: one line, exit 2
         print(f'{prog}: error: invalid ROS arguments: {exc}'.splitlines()[0], file=sys.stderr)
-        return 2
+        return None, 2
     opts = build_parser().parse_args(own)
     problem = _check_options(opts)
     if problem:
         print(f'{prog}: error: {problem}', file=sys.stderr)
-        return 2
+        return None, 2
+    return opts, None
+
+
+def main(args=None) -> int:
+    """Record until SIGINT/SIGTERM (or --duration); return the exit status."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = list(sys.argv if args is None else args)
+    prog = 'bogie_sim_record'
+    opts, status = _parse_command_line(argv, prog)
+    if opts is None:
+        return status
     if opts.reindex is not None:
         return _reindex_command(opts.reindex, prog)
     bag_path = bag_directory(opts.output)
@@ -534,52 +595,10 @@ def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
     node = rclpy.create_node('bogie_sim_record')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    bag = None
+    bags = []
     status = 0
     try:
-        known = simulator_topics(opts.wheelsets, opts.namespace, commands=True)
-        if opts.topics:
-            topics = _resolve_types(node, executor, opts.topics, known,
-                                    opts.discovery_timeout, stop)
-        else:
-            topics = simulator_topics(opts.wheelsets, opts.namespace, commands=opts.commands)
-        try:
-            bag = BagWriter(bag_path, topics, flush_interval=opts.flush_interval)
-        except Exception as exc:  # noqa: BLE001 - rosbags' WriterError, OSError...: one line
-            raise ValueError(f'cannot create the bag {bag_path}: {exc}') from None
-        receiving = []
-        last_write = [time.monotonic()]
-        for topic, name in topics.items():
-            def callback(data, topic=topic):
-                bag.write(topic, time.time_ns(), data)
-                last_write[0] = time.monotonic()
-                if not receiving:
-                    # one line when the first message is in: a matched reader is not yet a
-                    # delivering one (the writer matches it on its own, later), so a harness
-                    # waits for this before counting on the recording
-                    receiving.append(topic)
-                    print(f'receiving: first message on {topic}', flush=True)
-            command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
-            others_best_effort = topic not in known and any(
-                info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-                for info in node.get_publishers_info_by_topic(topic))
-            sub_qos = (COMMAND_RECORD_QOS if command or others_best_effort
-                       else STATE_RECORD_QOS)
-            node.create_subscription(_message_class(name), topic, callback, sub_qos,
-                                     raw=True)
-        node.get_logger().info(f'recording {len(topics)} topics into {bag_path}')
-        _say_ready_when_matched(node, executor, opts, stop)
-        end = time.monotonic() + opts.duration if opts.duration > 0.0 else float('inf')
-        while not stop.is_set() and time.monotonic() < end:
-            executor.spin_once(timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
-            bag.flush_if_due()
-        # --drain: what the readers hold already goes into the bag before it closes (bounded:
-        # a publisher that never pauses must not keep the recorder from ending)
-        drain_end = time.monotonic() + MAX_DRAIN
-        while (opts.drain > 0.0 and time.monotonic() - last_write[0] < opts.drain
-               and time.monotonic() < drain_end):
-            executor.spin_once(timeout_sec=0.01)
-            bag.flush_if_due()
+        _record(node, executor, opts, bag_path, stop, bags.append)
     except (KeyboardInterrupt, ExternalShutdownException, _StoppedError):
         pass
     except ValueError as exc:
@@ -589,13 +608,12 @@ def main(args=None) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
         print(f'{prog}: error: {exc}', file=sys.stderr)
         status = 1
     finally:
-        if bag is not None:
-            status = _close_bag(bag, bag_path, prog, status)
+        if bags:
+            status = _close_bag(bags[0], bag_path, prog, status)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return status
-
 
 if __name__ == '__main__':
     sys.exit(main())
