@@ -198,7 +198,87 @@ def _refused(value, name, pneumatic, supply) -> bool:
     return not pneumatic or not np.isfinite(value) or not 0.0 <= value <= supply
 
 
-def read_trace(path, scenario) -> dict:  # noqa: PLR0915 - to split
+def _joint_samples(topics, ns, nw, path):
+    """One sample per state stamp of ``joint_states``: (stamps, log times, omega, torque)."""
+    joints = topics.get(f'{ns}/joint_states', [])
+    if len(joints) < 2:
+        raise ConfigError(f'--grade {path}: fewer than two joint_states messages')
+    # one sample per stamp (the node stamps every state with its own time)
+    stamps = np.array([_stamp(m) for _, m in joints], dtype=np.int64)
+    first = np.r_[True, np.diff(stamps) > 0]
+    joints = [j for j, f in zip(joints, first, strict=True) if f]
+    ref_log = np.array([t for t, _ in joints], dtype=np.int64)
+    omega = np.array([list(m.velocity)[:nw] for _, m in joints]).T
+    torque = np.array([list(m.effort)[:nw] for _, m in joints]).T
+    return stamps[first], ref_log, omega, torque
+
+
+def _wheelset_series(per_wheelset, stamps, ref_log):
+    """Speed, track x, creep and normal forces (per rail) and friction at the state samples."""
+    n = len(stamps)
+    stamp_index = {int(s): k for k, s in enumerate(stamps)}
+
+    def stamped(name, value):
+        return np.array([_stamped(n, stamp_index, e, value) for e in per_wheelset(name)])
+
+    def unstamped(name):
+        rows = []
+        for entries in per_wheelset(name):
+            idx = _aligned(ref_log, entries) if entries else np.zeros(0, dtype=int)
+            rows.append(_series(n, entries, idx, lambda m: float(m.data)))
+        return np.array(rows)
+
+    return {
+        'speed': stamped('odom', lambda m: m.twist.twist.linear.x),
+        'x': stamped('odom', lambda m: m.pose.pose.position.x),
+        'creep': np.array([stamped(side, lambda m: m.wrench.force.x)
+                           for side in ('left_contact', 'right_contact')]),
+        'normal': np.array([stamped(side, lambda m: m.wrench.force.z)
+                            for side in ('left_contact', 'right_contact')]),
+        'friction': unstamped('adhesion'),
+        'unstamped': unstamped,
+    }
+
+
+def _stop_window(path, stamps, ref_log, demand_log, x, v, block):
+    """Return the recorded stop: from the demand's sample to the first below stop.speed.
+
+    Returns k0, k_end, the run's start (after the last reset before the demand), the tick,
+    times from the demand, stopped, timed out and the time of the first missing sample.
+    """
+    n = len(stamps)
+    k0 = int(np.searchsorted(ref_log, demand_log, side='right')) - 1
+    if k0 < 0:
+        raise ConfigError(f'--grade {path}: the demand comes before the first state')
+    # the run's start: after the last reset before the demand (its position jumps back)
+    back = np.flatnonzero(np.diff(x[0][:k0 + 1]) < 0.0)
+    start = int(back[-1]) + 1 if len(back) else 0
+    ticks = np.diff(stamps[k0:]) * 1e-9
+    tick = float(np.median(ticks)) if len(ticks) else float('nan')
+    t_rel = (stamps - stamps[k0]) * 1e-9
+    below = np.flatnonzero((v <= block['stop.speed']) & (np.arange(n) > k0))
+    late = np.flatnonzero((t_rel >= block['stop.max_time']) & (np.arange(n) > k0))
+    stopped = bool(len(below)) and (not len(late) or below[0] <= late[0])
+    k_end = int(below[0]) if stopped else int(late[0]) if len(late) else n - 1
+    gaps = np.flatnonzero(np.diff(stamps[k0:k_end + 1]) * 1e-9 > 1.5 * tick)
+    missing = None if not len(gaps) else float(t_rel[k0 + gaps[0]])
+    return {'k0': k0, 'k_end': k_end, 'start': start, 'tick': tick, 't_rel': t_rel,
+            'stopped': stopped, 'timed_out': bool(len(late)) and not stopped,
+            'missing': missing}
+
+
+def _demand_torques(p, nw, demand, speed, pneumatic):
+    """Return the brake torque each demand sample asks for (a pressure through the chain)."""
+    if not pneumatic:
+        return demand
+    from ..physics.brake_actuator import BrakeActuators
+
+    chain = BrakeActuators(p, nw, 1.0 / p['physics_rate'])
+    return np.array([[chain.torque_from_pressure(d, abs(v)) for d, v in
+                      zip(demand[i], speed[i], strict=True)] for i in range(nw)])
+
+
+def read_trace(path, scenario) -> dict:
     """Rebuild the samples of one stop from the bag at ``path`` (see the module docstring).
 
     Returns ``{'trace': arrays as runner._Trace has them (from the demand on, up to and with
@@ -218,42 +298,15 @@ def read_trace(path, scenario) -> dict:  # noqa: PLR0915 - to split
     r0, v_min = p['wheel_radius'], p['adhesion.reference_speed_min']
     pneumatic = p.get('brake.actuator', 'torque') == 'pneumatic'
     supply = float(p.get('brake.supply_pressure', 0.0))
-    joints = topics.get(f'{ns}/joint_states', [])
-    if len(joints) < 2:
-        raise ConfigError(f'--grade {path}: fewer than two joint_states messages')
-    # one sample per stamp (the node stamps every state with its own time)
-    stamps = np.array([_stamp(m) for _, m in joints], dtype=np.int64)
-    first = np.r_[True, np.diff(stamps) > 0]
-    joints = [j for j, f in zip(joints, first, strict=True) if f]
-    stamps, n = stamps[first], int(np.count_nonzero(first))
-    ref_log = np.array([t for t, _ in joints], dtype=np.int64)
-    stamp_index = {int(s): k for k, s in enumerate(stamps)}
-    omega = np.array([list(m.velocity)[:nw] for _, m in joints]).T
-    torque = np.array([list(m.effort)[:nw] for _, m in joints]).T
+    stamps, ref_log, omega, torque = _joint_samples(topics, ns, nw, path)
+    n = len(stamps)
 
     def per_wheelset(name):
         return [topics.get(f'{ns}/wheelset_{i}/{name}', []) for i in range(nw)]
 
-    speed = np.array([_stamped(n, stamp_index, e, lambda m: m.twist.twist.linear.x)
-                      for e in per_wheelset('odom')])
-    x = np.array([_stamped(n, stamp_index, e, lambda m: m.pose.pose.position.x)
-                  for e in per_wheelset('odom')])
-    creep = np.array([[_stamped(n, stamp_index, e, lambda m: m.wrench.force.x)
-                       for e in per_wheelset(side)] for side in ('left_contact',
-                                                                 'right_contact')])
-    normal = np.array([[_stamped(n, stamp_index, e, lambda m: m.wrench.force.z)
-                        for e in per_wheelset(side)] for side in ('left_contact',
-                                                                  'right_contact')])
-
-    def unstamped(name):
-        rows = []
-        for entries in per_wheelset(name):
-            idx = _aligned(ref_log, entries) if entries else np.zeros(0, dtype=int)
-            rows.append(_series(n, entries, idx, lambda m: float(m.data)))
-        return np.array(rows)
-
-    friction = unstamped('adhesion')
-    pressure = unstamped('brake_cylinder_pressure') if pneumatic else torque
+    ws = _wheelset_series(per_wheelset, stamps, ref_log)
+    speed, x, creep = ws['speed'], ws['x'], ws['creep']
+    pressure = ws['unstamped']('brake_cylinder_pressure') if pneumatic else torque
     # refused commands, and the demand instant: the first accepted demand above 0
     demand_name = 'brake_pressure_demand' if pneumatic else 'brake_torque'
     refused, accepted, demand_log = _commands(
@@ -261,24 +314,10 @@ def read_trace(path, scenario) -> dict:  # noqa: PLR0915 - to split
     if demand_log is None:
         raise ConfigError(f'--grade {path}: no brake demand in the bag ({ns}/wheelset_<i>/'
                           f'{demand_name} > 0)')
-    k0 = int(np.searchsorted(ref_log, demand_log, side='right')) - 1
-    if k0 < 0:
-        raise ConfigError(f'--grade {path}: the demand comes before the first state')
-    # the run's start: after the last reset before the demand (its position jumps back)
-    back = np.flatnonzero(np.diff(x[0][:k0 + 1]) < 0.0)
-    start = int(back[-1]) + 1 if len(back) else 0
-    ticks = np.diff(stamps[k0:]) * 1e-9
-    tick = float(np.median(ticks)) if len(ticks) else float('nan')
     v = np.mean(speed, axis=0)
-    block = scenario.block
-    t_rel = (stamps - stamps[k0]) * 1e-9
-    below = np.flatnonzero((v <= block['stop.speed']) & (np.arange(n) > k0))
-    late = np.flatnonzero((t_rel >= block['stop.max_time']) & (np.arange(n) > k0))
-    stopped = bool(len(below)) and (not len(late) or below[0] <= late[0])
-    k_end = int(below[0]) if stopped else int(late[0]) if len(late) else n - 1
+    w = _stop_window(path, stamps, ref_log, demand_log, x, v, scenario.block)
+    k0, k_end = w['k0'], w['k_end']
     sl = slice(k0, k_end + 1)
-    gaps = np.flatnonzero(np.diff(stamps[sl]) * 1e-9 > 1.5 * tick)
-    missing = None if not len(gaps) else float(t_rel[k0 + gaps[0]])
     slip = (speed - omega * r0) / np.sqrt(speed * speed + v_min * v_min)
     air_series = _air_series(topics.get('/diagnostics', []), ns, nw) if pneumatic else None
     t_abs = stamps * 1e-9
@@ -288,34 +327,27 @@ def read_trace(path, scenario) -> dict:  # noqa: PLR0915 - to split
         air = np.full((nw, n), np.nan)
     demand = _demand_series(accepted, ref_log, n)
     demand[:, k0] = demand[:, min(k0 + 1, n - 1)]   # sample 0: the instant of the demand
-    if pneumatic:
-        from ..physics.brake_actuator import BrakeActuators
-
-        chain = BrakeActuators(p, nw, 1.0 / p['physics_rate'])
-        demand_torque = np.array([[chain.torque_from_pressure(d, abs(v)) for d, v in
-                                   zip(demand[i], speed[i], strict=True)] for i in range(nw)])
-    else:
-        demand_torque = demand
+    demand_torque = _demand_torques(p, nw, demand, speed, pneumatic)
     slip_velocity = speed - omega * r0
     trace = {
-        'time': t_rel[sl], 'speed': v[sl],
+        'time': w['t_rel'][sl], 'speed': v[sl],
         'peripheral_speed': omega[:, sl] * r0, 'slip': slip[:, sl], 'brake': pressure[:, sl],
         'brake_demand': demand[:, sl], 'demand_torque': demand_torque[:, sl],
-        'air': air[:, sl], 'friction': friction[:, sl],
+        'air': air[:, sl], 'friction': ws['friction'][:, sl],
         # forces on the wheel oppose the slip: braking gives Fx < 0
         'creep_force': -(creep[0] + creep[1])[:, sl],
-        'normal_load': (normal[0] + normal[1])[:, sl],
+        'normal_load': (ws['normal'][0] + ws['normal'][1])[:, sl],
         'frictional_power': np.maximum(-np.stack([creep[0], creep[1]], axis=1)
                                        * slip_velocity[:, None, :], 0.0)[:, :, sl],
-        'track_x': x[:, sl] - x[0][start],
+        'track_x': x[:, sl] - x[0][w['start']],
     }
     incomplete = [k for k in ('speed', 'friction', 'brake', 'creep_force', 'normal_load')
                   if not np.all(np.isfinite(trace[k]))]
-    return {'trace': trace, 'tick': tick, 'v0': float(v[k0]),
+    return {'trace': trace, 'tick': w['tick'], 'v0': float(v[k0]),
             'distance': float(x[0][k_end] - x[0][k0]),
-            'stopped': stopped, 'timed_out': bool(len(late)) and not stopped,
-            'refused_commands': refused, 'missing_from': missing, 'incomplete': incomplete,
-            'namespace': ns}
+            'stopped': w['stopped'], 'timed_out': w['timed_out'],
+            'refused_commands': refused, 'missing_from': w['missing'],
+            'incomplete': incomplete, 'namespace': ns}
 
 
 def grade_bag(path, scenario, record: bool = True) -> dict:
