@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 
+from cli_checks import REFUSED_FILES
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.context import Context
@@ -395,17 +396,6 @@ def test_controller_restart_is_picked_up_again():
             client.close()
 
 
-#: the files test_cli.py refuses for `bogie_sim run`: the node refuses them with the same words
-REFUSED_FILES = {
-    'rates': ('physics_rate: 100.0\n    publish_rate: 1000.0\n',
-              "'publish_rate': 1000 Hz does not divide physics_rate 100 Hz"),
-    'other_model': ('model: single_wheelset\n    car_body:\n      mass: 40000.0\n',
-                    "'car_body.mass': not used by model 'single_wheelset'"),
-    'wake_margin': ('publish_rate: 1000.0\n    publish_wake_margin: 0.005\n',
-                    "'publish_wake_margin': 0.005 s is more than 0.1 of the publish period"),
-}
-
-
 @pytest.mark.parametrize('name', sorted(REFUSED_FILES))
 def test_node_refuses_a_parameter_set_in_one_line_as_the_cli_does(tmp_path, name):
     body, message = REFUSED_FILES[name]
@@ -445,7 +435,8 @@ def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
     (root / 'bogie_sim_ros').mkdir(parents=True)
     if phase == 'kernels':
         for entry in Path(cache.cache_root()).glob('*_table_*.npz'):
-            shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
+            if cache.load_arrays(entry, {}) is not None:   # not an older version's entry
+                shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
         marker = 'compiling the numeric kernels'
     else:
         marker = 'building contact table'
@@ -516,8 +507,8 @@ def _log_time(output, message):
 def test_a_namesake_is_refused_and_the_running_node_stays():
     """A second node of the same name is refused in one line, exit status 2; the first runs on.
 
-    The second waits for discovery (until DISCOVERY_SETTLE s after its creation) before it
-    publishes anything, so the running node never sees a namesake of its own window.
+    The first node's instance claim is older (bogie_sim_ros.ros.namesake): the second refuses
+    itself, the first only logs it.
     """
     domain = pick_domain_id()
     with NodeProcess(domain) as first:
