@@ -72,16 +72,17 @@ def columns(num_wheelsets: int) -> list[str]:
 def sample(sim) -> list[float]:
     """Return one row of :func:`columns` for the current state of ``sim``."""
     row = [sim.time]
-    for ws in sim.wheelsets:
+    wheelsets = sim.wheelsets     # one snapshot of each (each costs as much as 2-3 steps)
+    for ws in wheelsets:
         row += [ws.speed, ws.angular_velocity, ws.lateral_displacement, ws.yaw,
                 ws.brake_torque, sum(ws.longitudinal_creep_forces), int(ws.skid),
                 ws.distance, ws.slip_ratio, *ws.normal_loads, *ws.flange_forces]
     _, frame_velocity = sim.frame_state()
     row += [sim.frame_lateral_displacement(), float(frame_velocity[0])]
-    for ws in sim.wheelsets:
+    for ws in wheelsets:
         row += [ws.brake_cylinder_pressure, ws.brake_air_used, ws.sensor_angular_velocity,
                 ws.sensor_pulse_count]
-    for ws in sim.wheelsets:
+    for ws in wheelsets:
         row += list(ws.friction_coefficients)
     return row
 
