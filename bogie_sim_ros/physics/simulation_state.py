@@ -81,43 +81,43 @@ class StateAccess:
         return [self._wheelset_state(i) for i in range(self.num_wheelsets)]
 
     def _wheelset_state(self, i):
-        q, u, o = self.state.q, self.state.u, self.state.out[i]
+        # the arrays as Python floats in one call each (a snapshot is taken at every publish
+        # and every sample: float() of each numpy element costs more than the rest)
         b = mdl.NQB * i
-        pair = lambda k: (float(o[k]), float(o[k + 1]))  # noqa: E731
-        V = float(u[b + mdl.IX])
-        slip = float(o[mdl.O_SLIP])
+        q = self.state.q[b:b + mdl.NQB].tolist()
+        u = self.state.u[b:b + mdl.NQB].tolist()
+        o = self.state.out[i].tolist()
+        pair = lambda k: (o[k], o[k + 1])  # noqa: E731
+        V = u[mdl.IX]
+        slip = o[mdl.O_SLIP]
         nf = pair(mdl.O_NF)
         x_origin = float(self.model.P[mdl.P_XORIGIN])   # track x = 0: wheelset 0's start
         return WheelsetState(
             index=i,
             speed=V,
-            angular_velocity=float(u[b + mdl.ISPIN]),
+            angular_velocity=u[mdl.ISPIN],
             # from the (possibly shifted) track centreline, as the lateral_displacement topic
             # and CSV column define it
-            lateral_displacement=float(q[b + mdl.IY]
-                                       - mdl.track_shift(q[b + mdl.IX], self.model.P)[0]),
-            yaw=float(q[b + mdl.IYAW]),
-            distance=float(q[b + mdl.IX] - self.x0[i]),
-            position=tuple(float(v) for v in q[b:b + 3]),
-            orientation=(float(q[b + mdl.IROLL]), float(q[b + mdl.ISPIN]),
-                         float(q[b + mdl.IYAW])),
-            velocity=tuple(float(v) for v in u[b:b + 3]),
-            angular_rates=(float(u[b + mdl.IROLL]), float(u[b + mdl.ISPIN]),
-                           float(u[b + mdl.IYAW])),
-            spin_angle=float(q[b + mdl.ISPIN]),
+            lateral_displacement=float(q[mdl.IY] - mdl.track_shift(q[mdl.IX], self.model.P)[0]),
+            yaw=q[mdl.IYAW],
+            distance=float(q[mdl.IX] - self.x0[i]),
+            position=tuple(q[0:3]),
+            orientation=(q[mdl.IROLL], q[mdl.ISPIN], q[mdl.IYAW]),
+            velocity=tuple(u[0:3]),
+            angular_rates=(u[mdl.IROLL], u[mdl.ISPIN], u[mdl.IYAW]),
+            spin_angle=q[mdl.ISPIN],
             normal_loads=pair(mdl.O_N),
             longitudinal_creep_forces=pair(mdl.O_FX),
             lateral_creep_forces=pair(mdl.O_FY),
             flange_forces=nf,
             flange_contact=(nf[0] > 0.0, nf[1] > 0.0),
             flange_gaps=pair(mdl.O_GAP),
-            contact_forces=(tuple(float(v) for v in o[mdl.O_FVEC:mdl.O_FVEC + 3]),
-                            tuple(float(v) for v in o[mdl.O_FVEC + 3:mdl.O_FVEC + 6])),
+            contact_forces=(tuple(o[mdl.O_FVEC:mdl.O_FVEC + 3]),
+                            tuple(o[mdl.O_FVEC + 3:mdl.O_FVEC + 6])),
             rolling_radii=pair(mdl.O_R),
             contact_angles=pair(mdl.O_DELTA),
-            creepages=(tuple(float(v) for v in o[mdl.O_XI:mdl.O_XI + 3]),
-                       tuple(float(v) for v in o[mdl.O_XI + 3:mdl.O_XI + 6])),
-            brake_torque=float(o[mdl.O_TB]),
+            creepages=(tuple(o[mdl.O_XI:mdl.O_XI + 3]), tuple(o[mdl.O_XI + 3:mdl.O_XI + 6])),
+            brake_torque=o[mdl.O_TB],
             brake_torque_command=float(self.commands.brake_torque[i]),
             traction_torque=float(self._traction[i]),
             slip_ratio=slip,
@@ -125,8 +125,7 @@ class StateAccess:
                       and V > self.params['adhesion.reference_speed_min']),
             friction_coefficients=pair(mdl.O_MU),
             frictional_power=pair(mdl.O_POWER),
-            contact_track_x=(float(o[mdl.O_TRACK_X]) - x_origin,
-                             float(o[mdl.O_TRACK_X + 1]) - x_origin),
+            contact_track_x=(o[mdl.O_TRACK_X] - x_origin, o[mdl.O_TRACK_X + 1] - x_origin),
             **self.plant.wheelset_outputs(i),
         )
 
