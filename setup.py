@@ -9,7 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={package_name: ['physics/data/*']},
+    # physics/data/tables: the contact tables of the shipped parameter files' profile sets
+    package_data={package_name: ['physics/data/*', 'physics/data/tables/*.npz.xz']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -72,7 +72,7 @@ def _direct(geometry, ys, yaw):
         branch[k, 2] = st
         branch[k, 3:5] = o[cg._A_S_FLANGE:cg._A_S_FLANGE + 2]
         branch[k, 5:7] = o[cg._A_FLANGE_STAT:cg._A_FLANGE_STAT + 2]
-    return mt._compact(vals, mt._mechanics(vals))[:, :, 0], branch
+    return mt._compact(vals, mt._mechanics(vals, {}))[:, :, 0], branch
 
 
 def _table(meta, data, ys, yaw):

@@ -426,16 +426,19 @@ def _leftovers(root):
     return bad
 
 
-@pytest.mark.parametrize('phase, sig', [('table', signal.SIGINT), ('kernels', signal.SIGTERM)])
+@pytest.mark.parametrize('phase, sig', [('table', signal.SIGINT), ('mechanics', signal.SIGINT),
+                                        ('kernels', signal.SIGTERM)])
 def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
     """A signal during the first start's table build or kernel compile ends the node at once.
 
     Before, the flag it set was looked at after the start: 157 s later on a cold cache. The
-    private caches are cold (the table phase), or hold the tables but no kernels (the kernel
-    phase: the shared tables are copied in; their keys are content hashes). The exit must come
-    well inside the minutes the start takes (the wait's bound is not a speed measure: it only
-    tells an honoured signal from an ignored one), with status 0, no traceback, and a cache of
-    complete entries only.
+    private caches are cold (the table phases), or hold the tables but no kernels (the kernel
+    phase: the shared tables are copied in; their keys are content hashes). The table phase
+    builds the contact table of a profile set the package does not ship (wheels of 0.44 m);
+    the mechanics phase derives the model table from the shipped contact table of the default
+    set. The exit must come well inside the minutes the start takes (the wait's bound is not a
+    speed measure: it only tells an honoured signal from an ignored one), with status 0, no
+    traceback, and a cache of complete entries only.
     """
     import shutil
 
@@ -447,8 +450,11 @@ def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
         for entry in Path(cache.cache_root()).glob('*_table_*.npz'):
             shutil.copy(entry, root / 'bogie_sim_ros' / entry.name)
         marker = 'compiling the numeric kernels'
+    elif phase == 'mechanics':
+        marker = 'deriving the contact mechanics table'
     else:
         marker = 'building contact table'
+    ros_args = ['-p', 'wheel_radius:=0.44'] if phase == 'table' else []
     if phase == 'kernels':
         numba_dir = root / 'bogie_sim_ros' / 'numba'
     else:   # the table build runs compiled kernels: compiled (or loaded) here first
@@ -461,7 +467,7 @@ def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
     env = {'XDG_CACHE_HOME': str(root), 'BOGIE_SIM_NUMBA_CACHE_DIR': str(numba_dir)}
     domain = pick_domain_id()
     client = RosClient(domain)
-    with NodeProcess(domain, env=env) as node:
+    with NodeProcess(domain, env=env, ros_args=ros_args) as node:
         try:
             try:
                 client.wait_for(lambda: marker in node.output() or not node.alive(),

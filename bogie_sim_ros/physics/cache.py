@@ -30,12 +30,15 @@ from collections.abc import Iterable, Mapping
 import contextlib
 import hashlib
 import logging
+import lzma
 import math
 import mmap
 import os
 from pathlib import Path
 import re
+import shutil
 import struct
+import tempfile
 import zipfile
 
 import numpy as np
@@ -50,6 +53,7 @@ __all__ = [
     'source_digest',
     'source_files',
     'tree_digest',
+    'unpack_entry',
     'writing',
 ]
 
@@ -405,3 +409,47 @@ def _check(content: Mapping[str, np.ndarray], shapes: Mapping[str, tuple[int, ..
                 s not in (-1, g) for s, g in zip(shape, got, strict=True)):
             return f'array {name!r} has shape {got}, expected {shape}'
     return None
+
+
+def unpack_entry(packed: str | os.PathLike, path: str | os.PathLike,
+                 shapes: Mapping[str, tuple[int, ...]],
+                 mapped: Iterable[str] = ()) -> dict[str, np.ndarray] | None:
+    """Unpack the xz-compressed :func:`save_arrays` entry ``packed`` to ``path`` and load it.
+
+    ``packed`` is an entry shipped with the package; None if there is none (or it is unusable,
+    reported as any entry by :func:`load_arrays`). Written atomically as :func:`save_arrays`
+    writes; where the cache folder is not writable, unpacked to a temporary file, read and
+    removed (the arrays in ``mapped`` keep the removed file's pages mapped). A truncated or
+    damaged ``packed`` is reported in one line.
+    """
+    packed, path = os.fspath(packed), os.fspath(path)
+    if not os.path.isfile(packed):
+        return None
+    tmp = f'{path}.{os.getpid()}.tmp.npz'
+    try:
+        os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
+        with writing(tmp):
+            _unpack(packed, tmp)
+            os.replace(tmp, path)
+        return load_arrays(path, shapes, mapped)
+    except (OSError, EOFError, lzma.LZMAError):
+        pass
+    fd, tmp = tempfile.mkstemp(suffix='.npz', prefix='bogie_sim_ros_')
+    os.close(fd)
+    try:
+        with writing(tmp):
+            _unpack(packed, tmp)
+            return load_arrays(tmp, shapes, mapped)
+    except (OSError, EOFError, lzma.LZMAError) as exc:
+        report_damaged(packed, f'{type(exc).__name__}: {exc}')
+        return None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+def _unpack(packed: str, tmp: str) -> None:
+    with lzma.open(packed, 'rb') as src, open(tmp, 'wb') as dst:
+        shutil.copyfileobj(src, dst, _CHUNK)
+        dst.flush()
+        os.fsync(dst.fileno())

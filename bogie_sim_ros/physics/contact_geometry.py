@@ -136,9 +136,11 @@ __all__ = [
     'cell_slopes',
     'equivalent_conicity',
     'field_index',
+    'geometry_digest',
     'hermite_table_data',
     'jump_cells',
     'make_geometry',
+    'make_profiles',
     'solve_kernel',
     'table_lookup_kernel',
 ]
@@ -212,8 +214,7 @@ class WheelsetGeometry:
         self.inclination = float(rail.meta.get('inclination', float('nan')))
         split = wheel.flange_split if wheel.flange_split is not None else -1e3
         self.split = np.array([split, split])
-        self.gp = np.array([flange_back_spacing / 2 + _prof.TAPE_CIRCLE_FROM_FLANGE_BACK,
-                            track_gauge / 2, wheel_radius, 0.0])
+        self.gp = np.array([*_gauge_point(track_gauge, flange_back_spacing, wheel_radius), 0.0])
         self._out = np.empty(_N_OUT)
         self._x0 = np.zeros(4)
         self._check_overlap()
@@ -260,12 +261,9 @@ class WheelsetGeometry:
         return w.coeffs, w.s0, w.ds, r.coeffs, r.s0, r.ds, self.gp, self.split
 
     def digest(self) -> str:
-        """Hash of profiles and parameters (cache key)."""
-        h = hashlib.sha256()
-        h.update(self.wheel.digest().encode())
-        h.update(self.rail.digest().encode())
-        h.update(np.asarray(self.gp[:3]).tobytes())
-        return h.hexdigest()[:24]
+        """Hash of profiles and parameters (cache key): :func:`geometry_digest`."""
+        return geometry_digest(self.wheel, self.rail, self.track_gauge,
+                               self.flange_back_spacing, self.wheel_radius)
 
     def solve_raw(self, lateral_displacement, yaw, out=None):
         """Kernel-level solve; returns (status, out array). Raises on non-convergence."""
@@ -357,23 +355,31 @@ def equivalent_conicity(delta_r, amplitude=0.003, n=400):
 
 
 
-# =============================================================================================
-def make_geometry(wheel_profile='S1002', rail_profile='UIC60', rail_inclination=0.025,
-                  wheel_radius=0.425, track_gauge=1.435, flange_back_spacing=1.360,
-                  conicity=0.05, rail_file_inclination=0.0):
-    """Build a :class:`WheelsetGeometry` from profile names or files.
+def _gauge_point(track_gauge, flange_back_spacing, wheel_radius):
+    """Tape-circle y, half gauge and r0 of a wheelset (the first three of its ``gp``)."""
+    return (flange_back_spacing / 2 + _prof.TAPE_CIRCLE_FROM_FLANGE_BACK, track_gauge / 2,
+            wheel_radius)
 
-    Parameters
-    ----------
-    wheel_profile : str
-        'S1002', 'conical' (conicity ``conicity`` with flange), 'cylindrical', or a path to a
-        ``.csv`` / ``.prw`` file.
-    rail_profile : str
-        'UIC60' or a path to a ``.csv`` / ``.prr`` file (taken as inclined by
-        ``rail_file_inclination``).
-    rail_inclination : float
-        Rail inclination as a slope (1/40 = 0.025, 1/20 = 0.05, 0).
+
+def geometry_digest(wheel, rail, track_gauge, flange_back_spacing, wheel_radius) -> str:
+    """Hash of the profiles and the wheelset dimensions (the contact table's cache key).
+
+    What :meth:`WheelsetGeometry.digest` returns for these arguments, without the centred solve
+    of its constructor (whose compile takes tens of seconds): a table found under this key
+    needs no contact solve at all.
     """
+    h = hashlib.sha256()
+    h.update(wheel.digest().encode())
+    h.update(rail.digest().encode())
+    h.update(np.array(_gauge_point(float(track_gauge), float(flange_back_spacing),
+                                   float(wheel_radius)), dtype=float).tobytes())
+    return h.hexdigest()[:24]
+
+
+# =============================================================================================
+def make_profiles(wheel_profile='S1002', rail_profile='UIC60', rail_inclination=0.025,
+                  conicity=0.05, rail_file_inclination=0.0):
+    """Return the (wheel, rail) :class:`profiles.Profile` of :func:`make_geometry`."""
     w = str(wheel_profile)
     if w.upper() == 'S1002':
         wheel = _prof.s1002_wheel()
@@ -395,4 +401,25 @@ def make_geometry(wheel_profile='S1002', rail_profile='UIC60', rail_inclination=
         rail = _prof.load_rail_profile(r, rail_inclination, rail_file_inclination)
     else:
         raise ConfigError(f'rail_profile: unknown profile {r!r} (UIC60 or a .csv/.prr file)')
+    return wheel, rail
+
+
+def make_geometry(wheel_profile='S1002', rail_profile='UIC60', rail_inclination=0.025,
+                  wheel_radius=0.425, track_gauge=1.435, flange_back_spacing=1.360,
+                  conicity=0.05, rail_file_inclination=0.0):
+    """Build a :class:`WheelsetGeometry` from profile names or files.
+
+    Parameters
+    ----------
+    wheel_profile : str
+        'S1002', 'conical' (conicity ``conicity`` with flange), 'cylindrical', or a path to a
+        ``.csv`` / ``.prw`` file.
+    rail_profile : str
+        'UIC60' or a path to a ``.csv`` / ``.prr`` file (taken as inclined by
+        ``rail_file_inclination``).
+    rail_inclination : float
+        Rail inclination as a slope (1/40 = 0.025, 1/20 = 0.05, 0).
+    """
+    wheel, rail = make_profiles(wheel_profile, rail_profile, rail_inclination, conicity,
+                                rail_file_inclination)
     return WheelsetGeometry(wheel, rail, track_gauge, flange_back_spacing, wheel_radius)

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import progress
 from ._jit import njit
-from .cache import cache_root, load_arrays, save_arrays, source_digest
+from .cache import cache_root, load_arrays, save_arrays, source_digest, unpack_entry
 from .constants import (
     TABLE_N_Y,
     TABLE_N_YAW,
@@ -40,6 +40,11 @@ from .contact_fields import (
 )
 from .contact_solver import solve_kernel
 from .errors import ConfigError
+
+#: The package's contact tables of the shipped parameter files' profile sets, each the
+#: xz-compressed cache entry (``contact_table_<key>.npz.xz``, key :meth:`ContactTable.cache_key`);
+#: ``python -m bogie_sim_ros.physics.shipped_tables`` rebuilds them.
+SHIPPED_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data', 'tables')
 
 # Table format 2: jump-aware, shape-preserving Hermite slopes stored per cell side (9 per node).
 _TABLE_VERSION = 2
@@ -488,30 +493,63 @@ class ContactTable:
         return cls(nodes, status, y_max, yaw_max, geometry.digest(), time.perf_counter() - t0,
                    jump_y, jump_yaw, nodes_dy, yaw_fine=yaw_fine, n_outer=n_outer)
 
+    @staticmethod
+    def cache_key(digest, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+                  n_yaw=DEFAULT_N_YAW, yaw_fine=None, n_outer=None):
+        """Return the cache key of the table of geometry ``digest`` on a grid.
+
+        It hashes ``digest`` (:func:`contact_geometry.geometry_digest`: the spline data of both
+        profiles, gauge, flange-back spacing, r0), the grid and the source of this module and
+        of everything it imports (cache.source_digest: a solver edit never reuses old geometry).
+        """
+        yaw_fine, n_outer = _yaw_zones(yaw_max, n_yaw, yaw_fine, n_outer)
+        return hashlib.sha256(repr((digest, y_max, n_y, yaw_max, n_yaw, yaw_fine, n_outer,
+                                    _TABLE_VERSION,
+                                    source_digest('bogie_sim_ros.physics.contact_geometry'))
+                                   ).encode()).hexdigest()[:24]
+
+    @classmethod
+    def stored(cls, digest, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
+               n_yaw=DEFAULT_N_YAW, yaw_fine=None, n_outer=None, cache_dir=None):
+        """Return the table of geometry ``digest`` from the cache or the package, else None.
+
+        The cache first, then the tables shipped with the package (:data:`SHIPPED_DIR`, under
+        the same key: made by the same sources), unpacked into the cache.
+        No profile fitting and no contact solve: a stored table costs a file read.
+        """
+        yaw_fine, n_outer = _yaw_zones(yaw_max, n_yaw, yaw_fine, n_outer)
+        key = cls.cache_key(digest, y_max, n_y, yaw_max, n_yaw, yaw_fine, n_outer)
+        path = os.path.join(cache_dir or cache_root(), f'contact_table_{key}.npz')
+        shapes = {'nodes': (N_FIELDS, n_y, n_yaw), 'status': (n_y, n_yaw),
+                  'y_max': (), 'yaw_max': (),
+                  'jump_y': (2, n_y - 1, n_yaw), 'jump_yaw': (2, n_y, n_yaw - 1),
+                  'nodes_dy': (N_FIELDS, n_y, n_yaw)}
+        z = load_arrays(path, shapes)
+        if z is None:
+            z = unpack_entry(os.path.join(SHIPPED_DIR, f'contact_table_{key}.npz.xz'), path,
+                             shapes)
+        if z is None:
+            return None
+        return cls(z['nodes'], z['status'], float(z['y_max']), float(z['yaw_max']), digest,
+                   jump_y=z['jump_y'], jump_yaw=z['jump_yaw'], nodes_dy=z['nodes_dy'],
+                   yaw_fine=yaw_fine, n_outer=n_outer)
+
     @classmethod
     def cached(cls, geometry, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YAW_MAX,
                n_yaw=DEFAULT_N_YAW, yaw_fine=None, n_outer=None, cache_dir=None):
         """Load from ``$XDG_CACHE_HOME/bogie_sim_ros`` (or ``~/.cache/...``) or build and save.
 
-        The key hashes the spline data of both profiles, gauge, flange-back spacing, r0, the
-        grid and the source of this module and of everything it imports (cache.source_digest:
-        a solver edit never reuses old geometry). A damaged entry is reported and rebuilt.
+        Loaded as :meth:`stored` (the cache, then the package's tables; key
+        :meth:`cache_key`). A damaged entry is reported and rebuilt.
         """
         yaw_fine, n_outer = _yaw_zones(yaw_max, n_yaw, yaw_fine, n_outer)
-        key = hashlib.sha256(repr((geometry.digest(), y_max, n_y, yaw_max, n_yaw, yaw_fine,
-                                   n_outer, _TABLE_VERSION,
-                                   source_digest('bogie_sim_ros.physics.contact_geometry'))
-                                  ).encode()).hexdigest()[:24]
+        grid = (y_max, n_y, yaw_max, n_yaw, yaw_fine, n_outer)
+        tab = cls.stored(geometry.digest(), *grid, cache_dir=cache_dir)
+        if tab is not None:
+            return tab
+        key = cls.cache_key(geometry.digest(), *grid)
         path = os.path.join(cache_dir or cache_root(), f'contact_table_{key}.npz')
-        z = load_arrays(path, {'nodes': (N_FIELDS, n_y, n_yaw), 'status': (n_y, n_yaw),
-                               'y_max': (), 'yaw_max': (),
-                               'jump_y': (2, n_y - 1, n_yaw), 'jump_yaw': (2, n_y, n_yaw - 1),
-                               'nodes_dy': (N_FIELDS, n_y, n_yaw)})
-        if z is not None:
-            return cls(z['nodes'], z['status'], float(z['y_max']), float(z['yaw_max']),
-                       geometry.digest(), jump_y=z['jump_y'], jump_yaw=z['jump_yaw'],
-                       nodes_dy=z['nodes_dy'], yaw_fine=yaw_fine, n_outer=n_outer)
-        tab = cls.build(geometry, y_max, n_y, yaw_max, n_yaw, yaw_fine, n_outer)
+        tab = cls.build(geometry, *grid)
         # a read-only home: the table still works, only start-up is slower
         save_arrays(path, nodes=tab.nodes, status=tab.status, y_max=y_max, yaw_max=yaw_max,
                     jump_y=tab.jump_y, jump_yaw=tab.jump_yaw, nodes_dy=tab.nodes_dy)

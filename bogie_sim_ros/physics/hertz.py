@@ -34,6 +34,7 @@ from .constants import POISSON, YOUNG_MODULUS
 __all__ = [
     'contact_modulus',
     'hertz_coefficients',
+    'hertz_constants',
     'hertz_force_and_slope',
     'hertz_force_from_stiffness',
     'hertz_max_pressure',
@@ -71,6 +72,21 @@ def contact_modulus(young_modulus=YOUNG_MODULUS, poisson=POISSON):
     return young_modulus / (2.0 * (1.0 - poisson * poisson))
 
 
+_SPECIAL = []
+
+
+def _special():
+    """scipy.special's (ellipkm1, ellipe), imported on first use (table building, not the step).
+
+    Held here: an import statement in :func:`_elliptic_terms`, run at every residual of every
+    table node, cost more than the integrals.
+    """
+    if not _SPECIAL:
+        from scipy.special import ellipe, ellipkm1
+        _SPECIAL.extend((ellipkm1, ellipe))
+    return _SPECIAL
+
+
 def _elliptic_terms(q):
     """Return K(m), D1 = (K - E)/m and D2 = (E/(1-m) - K)/m for m = 1 - q^2.
 
@@ -86,7 +102,7 @@ def _elliptic_terms(q):
         d1 = half_pi * (0.5 + 3.0 * m / 16.0 + 15.0 * m * m / 128.0 + 175.0 * m ** 3 / 2048.0)
         d2 = half_pi * (0.5 + 9.0 * m / 16.0 + 75.0 * m * m / 128.0 + 1225.0 * m ** 3 / 2048.0)
         return k, d1, d2
-    from scipy.special import ellipe, ellipkm1  # table building only, not the step
+    ellipkm1, ellipe = _special()
     k = float(ellipkm1(p))
     e = float(ellipe(m))
     return k, (k - e) / m, (e / p - k) / m
@@ -157,6 +173,11 @@ def hertz_coefficients(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, po
     """
     ca, cb, _ = _solve(curvature_x, curvature_y, young_modulus, poisson)
     return ca, cb
+
+
+def hertz_constants(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):
+    """(ca, cb, K_H): :func:`hertz_coefficients` and :func:`hertz_stiffness` in one solve."""
+    return _solve(curvature_x, curvature_y, young_modulus, poisson)
 
 
 def hertz_stiffness(curvature_x, curvature_y, young_modulus=YOUNG_MODULUS, poisson=POISSON):

@@ -20,6 +20,7 @@ import os
 import numpy as np
 
 from . import contact_geometry as cg
+from . import progress
 from .cache import cache_root, load_arrays, save_arrays, source_digest
 from .constants import (
     TABLE_N_Y,
@@ -31,7 +32,7 @@ from .constants import (
 )
 from .contact_table import yaw_of_u
 from .errors import ConfigError
-from .hertz import hertz_coefficients, hertz_stiffness
+from .hertz import hertz_constants
 from .kalker import kalker_coefficients
 
 __all__ = [
@@ -161,11 +162,14 @@ def jump_travel(jump_y):
     return worst
 
 
-def _mechanics(nodes):
-    """Hertz and Kalker fields for every node and slot: array (4 * N_MECH, n_y, n_yaw)."""
+def _mechanics(nodes, cache):
+    """Hertz and Kalker fields for every node and slot: array (4 * N_MECH, n_y, n_yaw).
+
+    ``cache``: {rounded curvature sums: Hertz constants}, shared by the calls of one table (a
+    node whose y-derivatives are unknown has the same curvatures in all three).
+    """
     _, ny, npsi = nodes.shape
     out = np.zeros((4 * N_MECH, ny, npsi))
-    cache = {}
     for slot in range(4):
         iroll, ilat, irail = _SLOT_CURV[slot]
         a_curv = 0.5 * nodes[iroll]
@@ -177,9 +181,7 @@ def _mechanics(nodes):
             for j in range(npsi):
                 key = (round(float(a_curv[i, j]), 9), round(float(b_curv[i, j]), 9))
                 if key not in cache:
-                    ca, cb = hertz_coefficients(key[0], key[1], YOUNG_MODULUS, POISSON)
-                    kh = hertz_stiffness(key[0], key[1], YOUNG_MODULUS, POISSON)
-                    cache[key] = (ca, cb, kh)
+                    cache[key] = hertz_constants(key[0], key[1], YOUNG_MODULUS, POISSON)
                 ca, cb, kh = cache[key]
                 out[base + M_CA, i, j] = ca
                 out[base + M_CB, i, j] = cb
@@ -191,15 +193,18 @@ def _mechanics(nodes):
     return out
 
 
-def geometry_from_params(params):
-    """Return the :class:`contact_geometry.WheelsetGeometry` of a parameter dict."""
-    wheel = params['wheel_profile']
-    conicity = params['conicity']
+def _profiles(params):
+    """Return the (wheel, rail) profiles of a parameter dict."""
+    wheel, conicity = params['wheel_profile'], params['conicity']
     if wheel == 'paper_profile':
         wheel, conicity = 'conical', PAPER_PROFILE_CONICITY
-    return cg.make_geometry(wheel, params['rail_profile'], params['rail_inclination'],
-                            params['wheel_radius'], params['track_gauge'],
-                            params['flange_back_spacing'], conicity)
+    return cg.make_profiles(wheel, params['rail_profile'], params['rail_inclination'], conicity)
+
+
+def geometry_from_params(params):
+    """Return the :class:`contact_geometry.WheelsetGeometry` of a parameter dict."""
+    return cg.WheelsetGeometry(*_profiles(params), params['track_gauge'],
+                               params['flange_back_spacing'], params['wheel_radius'])
 
 
 _GEOMETRY_KEYS = ('wheel_profile', 'rail_profile', 'rail_inclination', 'wheel_radius',
@@ -222,6 +227,34 @@ def _cache_key(params, grid):
                 h.update(f.read())
     h.update(source_digest(__name__, data=[_DATA_DIR]).encode())
     return h.hexdigest()[:24]
+
+
+def _geometry_table(params, what, grid):
+    """Return (geometry or None, geometry table) of ``params`` on ``grid``.
+
+    A stored table (the cache's or the package's, ContactTable.stored) needs neither the
+    geometry nor its contact solver, whose compile alone takes tens of seconds: only the
+    profiles, for the key. A stored table was built from a geometry that passed the checks
+    below (and those of WheelsetGeometry).
+    """
+    wheel, rail = _profiles(params)
+    digest = cg.geometry_digest(wheel, rail, params['track_gauge'],
+                                params['flange_back_spacing'], params['wheel_radius'])
+    gtab = cg.ContactTable.stored(digest, *grid)
+    if gtab is not None:
+        return None, gtab
+    try:
+        geometry = cg.WheelsetGeometry(wheel, rail, params['track_gauge'],
+                                       params['flange_back_spacing'], params['wheel_radius'])
+        centred = geometry.solve(0.0, 0.0)
+        if np.any(centred.flange_gap < 0.0):
+            # the flange overlaps the rail with the wheelset centred: no flangeway clearance
+            raise ConfigError(
+                f'{what}: the wheelset does not fit the track, its flanges penetrate the rails '
+                f'by {-1e3 * float(np.min(centred.flange_gap)):.1f} mm when centred')
+        return geometry, cg.ContactTable.cached(geometry, *grid)
+    except cg.ContactSolveError as exc:
+        raise ConfigError(f'{what}: {exc}') from None
 
 
 def table_bounds(meta):
@@ -255,18 +288,7 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
     what = (f"wheel_profile {params['wheel_profile']!r} on rail_profile "
             f"{params['rail_profile']!r} (track_gauge {params['track_gauge']} m, "
             f"flange_back_spacing {params['flange_back_spacing']} m)")
-    try:
-        geometry = geometry_from_params(params)
-        centred = geometry.solve(0.0, 0.0)
-        if np.any(centred.flange_gap < 0.0):
-            # the flange overlaps the rail with the wheelset centred: no flangeway clearance
-            raise ConfigError(
-                f'{what}: the wheelset does not fit the track, its flanges penetrate the rails '
-                f'by {-1e3 * float(np.min(centred.flange_gap)):.1f} mm when centred')
-        gtab = cg.ContactTable.cached(geometry, y_max=y_max, n_y=n_y, yaw_max=yaw_max,
-                                      n_yaw=n_yaw, yaw_fine=yaw_fine, n_outer=n_outer)
-    except cg.ContactSolveError as exc:
-        raise ConfigError(f'{what}: {exc}') from None
+    geometry, gtab = _geometry_table(params, what, grid)
     core = np.flatnonzero(np.abs(gtab.yaws) <= gtab.yaw_fine + 1e-12)
     cells, i, j = jump_travel(gtab.jump_y[0][:, core])
     j += int(core[0])
@@ -277,13 +299,21 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
             f'{gtab.yaws[j + 1] * 1e3:.1f} mrad (near y = '
             f'{(gtab.y0 + (i + 0.5) * gtab.dy) * 1e3:.2f} mm): between them the table would '
             f'give false lateral forces (at most {MAX_JUMP_TRAVEL_CELLS} cells are faithful)')
-    nodes = _compact(gtab.nodes, _mechanics(gtab.nodes))
+    # seconds of work: say how far (the node prints it)
+    doing = (f"deriving the contact mechanics table for {params['wheel_profile']}/"
+             f"{params['rail_profile']}")
+    progress.report(doing, 0.0)
+    hertz = {}
+    nodes = _compact(gtab.nodes, _mechanics(gtab.nodes, hertz))
+    progress.report(doing, 0.4)
     # y-derivatives of the compact fields: the geometry's from the direct solve, the Hertz and
     # Kalker fields' by a central difference of _mechanics along them (step as the geometry's)
     hs = cg._SLOPE_STEP
     known = np.isfinite(gtab.nodes_dy).all(axis=0)
     gd = np.where(known, gtab.nodes_dy, 0.0)
-    mech_dy = (_mechanics(gtab.nodes + hs * gd) - _mechanics(gtab.nodes - hs * gd)) / (2 * hs)
+    mech_dy = (_mechanics(gtab.nodes + hs * gd, hertz)
+               - _mechanics(gtab.nodes - hs * gd, hertz)) / (2 * hs)
+    progress.report(doing, 0.8)
     nodes_dy = _compact(gd, mech_dy)
     nodes_dy[:, ~known] = np.nan
     # the same jump cells as the geometry: the Hertz and Kalker fields jump with the curvatures.
@@ -301,14 +331,38 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
                           flange_fields=FLANGE_FIELDS, yaw_fine=gtab.yaw_fine,
                           n_outer=gtab.n_outer)
     meta = tab.meta
+    data = _table_data(tab)
+    progress.report(doing, 1.0)
     # read-only cache: only start-up is slower
-    if save_arrays(path, meta=meta, data=tab.data):
+    if save_arrays(path, meta=meta, data=data):
         # the mapped array of every later start: the built one is freed, and a build's first
         # run has the resident set of a warm start
         entry = _load_entry(path, n_y, n_yaw)
         if entry is not None:
             return entry['meta'], entry['data'], geometry
-    return meta, tab.data, geometry
+    return meta, data, geometry
+
+
+#: Fields of the model table made into look-up data at a time (_table_data).
+_FIELDS_AT_ONCE = 6
+
+
+def _table_data(tab):
+    """``tab.data`` (contact_geometry.hermite_table_data), made a few fields at a time.
+
+    The slopes of a field depend on that field alone, so the result is the same; the
+    temporaries of the whole table at once (about twenty arrays of its node values) would
+    double the resident set of a first start.
+    """
+    per_field = tab.n_y * tab.n_yaw * cg._N_NODE
+    n = tab.nodes.shape[0]
+    data = np.empty(n * per_field)
+    for f in range(0, n, _FIELDS_AT_ONCE):
+        part = slice(f, min(f + _FIELDS_AT_ONCE, n))
+        data[part.start * per_field:part.stop * per_field] = cg.hermite_table_data(
+            tab.nodes[part], tab.dy, tab.dyaw, tab.jump_y, tab.jump_yaw, tab.nodes_dy[part],
+            tab.flange_fields[part])
+    return data
 
 
 def _load_entry(path, n_y, n_yaw):
