@@ -422,3 +422,27 @@ def test_unwritable_numba_cache_compiles_in_memory(tmp_path, how):
         assert len(lines) == 1 and 'compiled in memory' in lines[0], lines
     written = [p for p in src.rglob('*') if p.suffix in ('.nbi', '.nbc')]
     assert written == [], 'numba wrote kernels beside the sources'
+
+
+def test_numba_cache_serves_a_copy_of_the_package_elsewhere(package_copy, tmp_path):
+    """Compiled kernels are found by the same sources installed at another path.
+
+    numba names a source file's cache folder by its absolute folder: another clone or a
+    reinstall compiled everything again. Two copies of the package at two paths share one
+    cache folder here: the first compiles (a miss), the second loads (a hit).
+    """
+    other = tmp_path / 'elsewhere' / 'bogie_sim_ros'
+    shutil.copytree(package_copy, other)
+    code = ('from bogie_sim_ros.physics.contact_table import yaw_of_u as f\n'
+            'f(0.1, 0.05, 1.0)\n'
+            'print(sum(f.stats.cache_hits.values()), sum(f.stats.cache_misses.values()))\n')
+    counts = []
+    for copy in (package_copy, other):
+        env = dict(os.environ, PYTHONPATH=str(copy.parent),
+                   BOGIE_SIM_NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
+        env.pop('BOGIE_SIM_DISABLE_JIT', None)
+        env.pop('NUMBA_DISABLE_JIT', None)
+        out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                             env=env, cwd=str(tmp_path), timeout=300, check=True)
+        counts.append(out.stdout.split())
+    assert counts == [['0', '1'], ['1', '0']], counts

@@ -59,6 +59,25 @@ if _numba is not None:
         UserProvidedCacheLocator,
     )
 
+    _PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
+        __file__))))
+
+    class _PackageCacheLocator(UserProvidedCacheLocator):
+        """numba's locator of :data:`CACHE_DIR`, its sub-folders named by the package's modules.
+
+        numba names the sub-folder of a source file by a hash of the file's absolute folder, so
+        the same sources installed elsewhere (another clone, a reinstall, a colcon install)
+        would compile again; the folder is keyed by the sources already (:func:`_cache_dir`)
+        and numba checks each file's content (its source stamp is a SHA-256 of the file), so
+        the place of the file inside the package is enough.
+        """
+
+        @classmethod
+        def get_suitable_cache_subpath(cls, py_file):
+            """Return e.g. ``bogie_sim_ros_physics`` for a module of bogie_sim_ros/physics."""
+            folder = os.path.dirname(os.path.abspath(py_file))
+            return os.path.relpath(folder, _PACKAGE_PARENT).replace(os.sep, '_')
+
     class _OwnFolderCacheImpl(CompileResultCacheImpl):
         """numba's cache implementation that only ever uses :data:`CACHE_DIR`.
 
@@ -68,7 +87,7 @@ if _numba is not None:
         would load stale machine code from there.
         """
 
-        _locator_classes = (UserProvidedCacheLocator,)
+        _locator_classes = (_PackageCacheLocator,)
 
     class _DamagedEntryError(Exception):
         """A numba cache file that fails its checksum."""
