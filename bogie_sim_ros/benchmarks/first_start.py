@@ -1,21 +1,27 @@
-"""First-start figures (``--cold``): the install's preparation, the node's first message after.
+"""First-start figures (``--cold``), each from truly empty caches, with what the console said.
 
-Both from empty caches, with what the console said meanwhile.
+Each run gets its own empty ``XDG_CACHE_HOME`` (no contact or model table, no compiled kernels),
+as on a machine where the package was just installed; the tables shipped with the package are
+the only ones there are:
 
-Each run gets its own empty ``XDG_CACHE_HOME`` (no contact table, no compiled kernels), as on a
-machine where the package was just installed:
+* ``node_first_message_cold_s``: the node, launch to its first state message, on an empty
+  cache (an install that skipped the preparation; target 30 s);
+* ``install_prepare_s``: ``bogie_sim_node --prepare`` on another empty cache, what ``make
+  install`` runs after the pip install (the default model table, the compiled kernels), launch
+  to exit; with its CPU time and its peak resident set (``install_prepare_peak_rss_mb``, the
+  largest of its processes, target 400 MB);
+* ``node_first_message_prepared_s``: then the node on that cache, launch to its first message;
+* ``make_run_first_message_s``: the two together, what ``make run`` costs after the pip install
+  (target 30 s);
+* ``first_use_added_s_<file>``: on that prepared cache, ``Simulation.from_params_file`` of a
+  shipped parameter file of another profile set and a few steps, in a fresh process, minus the
+  same again (warm): what that file's first use adds (target 15 s).
 
-* ``install_prepare_s``: ``bogie_sim_node --prepare``, what ``make install`` runs after the pip
-  install (builds the default contact table, compiles the kernels), launch to exit;
-* ``node_first_message_cold_s``: then the node, launch to its first state message: what a user
-  waits for right after the install (target 15 s, doc/benchmarks.md);
-* ``node_first_message_unprepared_s``: the node started on another empty cache without the
-  preparation (an install that skipped it, or a profile set never prepared).
-
-For each, ``<name>_longest_silence_s`` (``install_prepare``, ``node_first_message_cold``,
-``node_first_message_unprepared``) is the longest time the console stayed silent (between the
-launch, each line the process printed and the end), with the line before it in the details:
-every step that takes more than a second should say what it does.
+For the node runs, ``<name>_longest_silence_s`` is the longest time the console stayed silent
+(between the launch, each line the process printed and the end), with the line before it in
+the details: every step that takes more than a second should say what it does. The load
+average before each run is reported beside it (the wall times depend on it; the CPU times
+less).
 """
 import itertools
 import os
@@ -26,7 +32,7 @@ import tempfile
 import threading
 import time
 
-from .common import REPO, load_average
+from .common import REPO, config_path, load_average
 from .ros_figures import _NodeClient, _stop_node, _vm_hwm_mb
 
 __all__ = ['bench_first_start']
@@ -83,25 +89,63 @@ def _report_console(rep, name, console, t_end):
     rep.detail(f'{name}_log', console.text()[-4000:])
 
 
+def _wait_rusage(proc, timeout):
+    """Wait for ``proc``; return (exit status, CPU s, peak RSS MB).
+
+    ``os.wait4``: the usage of the process and of the children it reaped (a compile worker),
+    the peak RSS that of the largest of them.
+    """
+    timer = threading.Timer(timeout, proc.kill)
+    timer.start()
+    try:
+        _pid, status, usage = os.wait4(proc.pid, 0)
+    finally:
+        timer.cancel()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
+
+
 def _prepare(rep, cache, domain, params):
-    """Run the install's preparation step; ``install_prepare_s``."""
+    """Run the install's preparation step; ``install_prepare_s`` and its CPU and memory."""
     rep.add('load_average_1min_before_install_prepare', load_average())
     t_launch = time.perf_counter()
     proc = subprocess.Popen(_node_command(params, '--prepare'), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=_env(cache, domain),
                             cwd=str(REPO))
     console = _Console(proc, t_launch)
-    status = proc.wait(timeout=1800)
+    status, cpu, rss = _wait_rusage(proc, 1800)
     t_end = time.perf_counter()
     console.join()
     if status != 0:
         raise RuntimeError(f'bogie_sim_node --prepare failed (status {status}):\n'
                            f'{console.text()[-2000:]}')
     rep.add('install_prepare_s', t_end - t_launch, 's')
+    rep.add('install_prepare_cpu_s', cpu, 's')
+    rep.add('install_prepare_peak_rss_mb', rss, 'MB', target=('<=', 400.0))
     _report_console(rep, 'install_prepare', console, t_end)
+    return t_end - t_launch
 
 
-def _first_message(rep, kind, cache, domain, params):
+_FIRST_USE = ('import time; t0 = time.perf_counter()\n'
+              'from bogie_sim_ros.physics import Simulation\n'
+              'sim = Simulation.from_params_file({path!r})\n'
+              'sim.step(); sim.advance(10 * sim.dt)\n'
+              'print(time.perf_counter() - t0)\n')
+
+
+def _first_use(rep, cache, name):
+    """``first_use_added_s_<name>``: a parameter file's first use on the prepared cache."""
+    code = _FIRST_USE.format(path=str(config_path(f'{name}.yaml')))
+    times = []
+    for _ in range(2):       # first use, then warm
+        out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                             env=_env(cache, 0), cwd=str(REPO), check=True, timeout=1800)
+        times.append(float(out.stdout.strip().splitlines()[-1]))
+    rep.add(f'first_use_s_{name}', times[0], 's')
+    rep.add(f'first_use_added_s_{name}', times[0] - times[1], 's', target=('<=', 15.0))
+
+
+def _first_message(rep, kind, cache, domain, params, target=None):
     """Launch the node on ``cache``; ``node_first_message_<kind>_s``: launch to first message."""
     name = f'node_first_message_{kind}'
     rep.add(f'load_average_1min_before_{name}', load_average())
@@ -117,7 +161,7 @@ def _first_message(rep, kind, cache, domain, params):
             raise RuntimeError(f'no message from the node within 600 s ({name}):\n'
                                f'{console.text()[-2000:]}')
         t_end = time.perf_counter()
-        rep.add(f'{name}_s', t_end - t_launch, 's')
+        rep.add(f'{name}_s', t_end - t_launch, 's', target=target)
         rep.add(f'node_peak_rss_mb_{kind}', _vm_hwm_mb(proc.pid), 'MB')
     finally:
         if client is not None:
@@ -125,14 +169,20 @@ def _first_message(rep, kind, cache, domain, params):
         _stop_node(proc)
         console.join()
     _report_console(rep, name, console, t_end)
+    return t_end - t_launch
 
 
 def bench_first_start(rep, params=()):
-    """Measure the three first-start figures (module docstring), each on an empty cache."""
+    """Measure the first-start figures (module docstring), each on an empty cache."""
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'   # the observing client's
     domain = random.randint(201, 230)
     with tempfile.TemporaryDirectory(prefix='bogie_bench_cache_') as cache:
-        _prepare(rep, cache, domain, params)
-        _first_message(rep, 'cold', cache, domain, params)
+        _first_message(rep, 'cold', cache, domain, params, target=('<=', 30.0))
     with tempfile.TemporaryDirectory(prefix='bogie_bench_cache_') as cache:
-        _first_message(rep, 'unprepared', cache, domain, params)
+        prepare = _prepare(rep, cache, domain, params)
+        node = _first_message(rep, 'prepared', cache, domain, params)
+        rep.add('make_run_first_message_s', prepare + node, 's', target=('<=', 30.0))
+        if not params:
+            # one parameter file of each profile set besides the default one
+            for name in ('paper_fig11', 'four_axle_vehicle'):
+                _first_use(rep, cache, name)

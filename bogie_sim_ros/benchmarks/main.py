@@ -15,8 +15,8 @@ Parts (in this order), one module each:
 * :mod:`.ros_figures` (skipped with ``--quick`` or ``--no-node``): the ROS node in a
   subprocess at real_time_factor 1.0, observed from this process: publish jitter, overruns,
   command latency, peak memory;
-* :mod:`.first_start` (``--cold``): the install's preparation step and the node's first message
-  from empty caches, prepared and unprepared.
+* :mod:`.first_start` (``--cold``): the node's first message from empty caches, with and
+  without the install's preparation step, and the first use of other profile sets.
 """
 import argparse
 import os
@@ -50,8 +50,9 @@ def build_parser():
     p.add_argument('--no-loaded', action='store_true',
                    help='skip the node run with one other CPU-bound process')
     p.add_argument('--cold', action='store_true',
-                   help='also measure the first start from empty caches: the install\'s '
-                        'preparation, the node after it and without it (several minutes)')
+                   help='also measure the first start from empty caches: the node without '
+                        'and after the install\'s preparation, other profile sets\' first use '
+                        '(several minutes)')
     p.add_argument('--node-duration', type=float, default=30.0, help=argparse.SUPPRESS)
     p.add_argument('--node-prefix', default='', metavar='CMD',
                    help='run the node under CMD, e.g. "chrt -f 10" or "taskset -c 1"')
