@@ -287,14 +287,19 @@ def test_damaged_model_table_is_rebuilt(fig09_cache, monkeypatch, caplog, how):
         _short_entry(path, meta, data, checksum=how.endswith('checksum'))
     else:
         _damage(path, how)
+    # a rebuild derives the table (from the stored contact table: no geometry is returned)
+    derived = []
+    real = model_table._table_data
+    monkeypatch.setattr(model_table, '_table_data', lambda tab: derived.append(1) or real(tab))
     with caplog.at_level(logging.WARNING, logger='bogie_sim_ros.cache'):
-        meta2, data2, geometry = model_table.build_model_table(params)
-    assert geometry is not None, 'rebuilt'
+        meta2, data2, _ = model_table.build_model_table(params)
+    assert derived == [1], 'rebuilt'
     assert np.array_equal(meta2, meta) and np.array_equal(data2, data)
     assert [r.name for r in caplog.records] == ['bogie_sim_ros.cache']
     caplog.clear()
     _, data3, geometry = model_table.build_model_table(params)
-    assert geometry is None and np.array_equal(data3, data), 'the rebuilt entry is used'
+    assert derived == [1] and geometry is None and np.array_equal(data3, data), \
+        'the rebuilt entry is used'
     assert not caplog.records
 
 
