@@ -365,13 +365,38 @@ def _table_data(tab):
     return data
 
 
+#: Model tables this process has read and checked, by (path, inode, size, mtime, ctime): a
+#: campaign's worker or a test session builds many simulations on one table, and each read would
+#: check the whole file's digest again. A file replaced by a rebuild (a rename: another inode)
+#: or rewritten is read afresh. The newest few are kept (mapped, they hold no memory).
+_LOADED = {}
+_LOADED_MAX = 4
+
+
 def _load_entry(path, n_y, n_yaw):
     """Return the cached model table at ``path`` with ``data`` memory-mapped, or None.
 
     Memory-mapped (cache.load_arrays): the table is ~85 MB for S1002 (65 fields on 301 x 33
     nodes), and a run touches the pages of the cells it passes through only, so they alone
-    count in the node's resident set.
+    count in the node's resident set. An entry read before by this process, unchanged on
+    disk, is not read again (:data:`_LOADED`).
     """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    key = (path, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns, n_y, n_yaw)
+    if key in _LOADED:
+        return _LOADED[key]
+    entry = _read_entry(path, n_y, n_yaw)
+    if entry is not None:
+        for old in [k for k in _LOADED if k[0] == path][:] + list(_LOADED)[:-_LOADED_MAX + 1]:
+            _LOADED.pop(old, None)
+        _LOADED[key] = entry
+    return entry
+
+
+def _read_entry(path, n_y, n_yaw):
     # the look-up kernel indexes data by the grid in meta, C order (fields, n_y, n_yaw, values
     # per node): an entry of any other size would be read past its end, so load_arrays checks
     # the shapes (values per node: contact_geometry._N_NODE, the value and its cell slopes).
