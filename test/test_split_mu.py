@@ -6,7 +6,9 @@ at its Coulomb limit and the dry one carries the rest: a yaw moment that turns t
 which the sprung mass's yaw restraint (frame.yaw_stiffness, not in the paper) or nothing but the
 suspension and the creep forces resists. Every model brakes to a standstill, except the
 paper's single-wheelset bogie as published (no yaw restraint at all): it turns across the track
-(test_the_bare_single_wheelset_turns_across_the_track_and_the_halt_says_derailment).
+(test_the_bare_single_wheelset_turns_across_the_track_and_the_halt_says_derailment) as soon as
+the wet wheel slides, and brakes straight to a standstill below that
+(test_the_bare_single_wheelset_brakes_straight_while_no_wheel_slides).
 
 Reference: the Eq. 3 limit of a wheelset on one wet and one dry rail, ``(mu_wet + mu_dry) / 2
 N r0`` (brake.py, static form), is 8.2 kN m (N = 110 kN, r0 = 0.425 m) and 8.8 kN m on the
@@ -47,14 +49,14 @@ def _total_mass(p):
     return p['frame.mass'] + n * p['wheelset.mass']
 
 
-def _run(path, extra):
+def _run(path, extra, torque=TORQUE):
     over = {'initial_speed': V0, 'friction_coefficient': [MU_DRY],
             'adhesion_zones.start': [50.0], 'adhesion_zones.end': [1e5],
             'adhesion_zones.friction_coefficient': [MU_WET],
             'adhesion_zones.rail': ['left'], **extra}
     sim = Simulation.from_params_file(path, overrides=over)
     for i in range(sim.num_wheelsets):
-        sim.set_brake_torque(i, TORQUE)
+        sim.set_brake_torque(i, torque)
     return sim
 
 
@@ -70,6 +72,34 @@ def test_the_bare_single_wheelset_turns_across_the_track_and_the_halt_says_derai
         sim.advance(20.0)
     assert abs(sim.wheelsets[0].yaw) >= 0.29
     assert sim.wheelsets[0].speed > 10.0      # it leaves the rails long before it stops
+
+
+@pytest.mark.slow
+def test_the_bare_single_wheelset_brakes_straight_while_no_wheel_slides():
+    # The same bogie below the wet wheel's adhesion limit: on a rigid axle both wheels have the
+    # same longitudinal creepage, so the same creep force while neither saturates, and the brake
+    # gives no yaw moment. The limit is the axle torque at which the wet wheel saturates while
+    # the dry one carries as much, 2 mu_wet N r0 = 2.34 kN m (N = 55 kN a wheel, r0 = 0.425 m);
+    # 2 kN m lies below it (2.6 kN m, above it, turns the bogie across the track like 6 kN m).
+    torque = 2000.0
+    sim = _run('config/single_wheelset_bogie.yaml', BARE, torque)
+    p = dict(sim.params, num_wheelsets=1)
+    r0 = p['wheel_radius']
+    assert torque < 2 * MU_WET * 0.5 * GRAVITY * _total_mass(p) * r0
+    decel = torque / (r0 * _total_mass(p) + p['wheelset.inertia'][1] / r0)
+    t_stop = V0 / decel
+    yaw_max = 0.0
+    while sim.time < 1.15 * t_stop and abs(sim.wheelsets[0].speed) > 1e-3:
+        sim.advance(0.1)       # a halt raises SimulationError: the test fails with its cause
+        yaw_max = max(yaw_max, abs(sim.wheelsets[0].yaw))
+        assert not sim.wheelsets[0].skid or sim.wheelsets[0].speed < 0.5
+    assert sim.fault is None
+    assert abs(sim.wheelsets[0].speed) <= 1e-3
+    # Eq. 2 with the brake alone: the creep forces only add dissipation (5 %, as above)
+    assert sim.time <= 1.05 * t_stop
+    # straight: within 1 mrad, against the 300 mrad it reaches above the limit (S1002's
+    # contact jump 0.2 mm off centre, doc/model.md, lets the wheelset wander a little)
+    assert yaw_max < 1e-3
 
 
 @pytest.mark.slow
