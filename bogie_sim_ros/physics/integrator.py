@@ -137,7 +137,92 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
 
 
 @njit
-def _velocity_update(h, model, commands, state, work, D, Q, project):  # noqa: C901, PLR0912 - one kernel: the block solve of Eq. (4) (see its docstring)
+def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
+    """Solve each body's block of Eq. (4), fill the Schur complement (:func:`_velocity_update`).
+
+    Each body's 6x6 block ``M + h D + h^2 K`` is solved for its right-hand sides (``Q - h K u``,
+    the unit brake torques, its own constraint rows' columns of ``C_q^T``) into ``work.X``; its
+    constraint rows of ``S = C_q A^-1 C_q^T`` and of ``C X_rhs - [Q_d, 0...]`` go to
+    ``work.schur`` and ``work.lam``. Returns False on a singular block.
+    """
+    M, K, C, Qd, Bq = work.M, work.K, work.C, work.Qd, work.Bq
+    X, blk, S, L = work.X, work.blk, work.schur, work.lam
+    nw = Bq.shape[0]
+    m = C.shape[0]
+    for r in range(m):
+        for c in range(m):
+            S[r, c] = 0.0
+    for b in range(model.body_mass.shape[0]):
+        o = NQB * b
+        rc, rp = body_constraint_rows(model, b)
+        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+        for i in range(NQB):
+            ku = 0.0
+            for j in range(NQB):
+                blk[i, j] = M[o + i, o + j] + h * (D[o + i, o + j] + h * K[o + i, o + j])
+                ku += K[o + i, o + j] * u[o + j]
+            X[o + i, 0] = Q[o + i] - h * ku
+            for k in range(nw):
+                X[o + i, 1 + k] = Bq[k, o + i]
+            for t in range(cnt):
+                X[o + i, nr + t] = C[nth_row(t, rc, rp), o + i]
+        if not gauss_solve(blk, X[o:o + NQB, 0:nr + cnt]):
+            return False
+        # this body's rows of the Schur complement S lambda = C X_rhs - [Q_d, 0...]
+        for t in range(cnt):
+            r = nth_row(t, rc, rp)
+            for t2 in range(cnt):
+                acc = 0.0
+                for j in range(o, o + NQB):
+                    acc += C[r, j] * X[j, nr + t2]
+                S[r, nth_row(t2, rc, rp)] = acc
+            for c in range(nr):
+                acc = 0.0
+                for j in range(o, o + NQB):
+                    acc += C[r, j] * X[j, c]
+                L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
+    return True
+
+
+@njit
+def _accelerations(model, X, L, nr, acc_cols):
+    """Fill ``acc_cols`` with the accelerations per right-hand side, ``a = X_rhs - X_C lambda``.
+
+    Body by body: :func:`_body_blocks_and_schur` gave X, the Schur solve lambda in L.
+    """
+    for b in range(model.body_mass.shape[0]):
+        o = NQB * b
+        rc, rp = body_constraint_rows(model, b)
+        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+        for j in range(o, o + NQB):
+            for c in range(nr):
+                v = X[j, c]
+                for t in range(cnt):
+                    v -= X[j, nr + t] * L[nth_row(t, rc, rp), c]
+                acc_cols[j, c] = v
+
+
+@njit
+def _tread_loads(L, tau, nmap, loads):
+    """Fill ``loads`` with the tread normal loads (N) from each wheelset's two multipliers.
+
+    ``L``: the multipliers per right-hand side (Q, then one unit brake torque per wheelset);
+    ``tau``: the brake torques the brakes' friction problem gave.
+    """
+    nw = tau.shape[0]
+    for i in range(nw):
+        l0 = L[2 * i, 0]
+        l1 = L[2 * i + 1, 0]
+        for b in range(nw):
+            l0 += L[2 * i, 1 + b] * tau[b]
+            l1 += L[2 * i + 1, 1 + b] * tau[b]
+        left, right = loads_from_multipliers(nmap[i], l0, l1)
+        loads[i, 0] = left
+        loads[i, 1] = right
+
+
+@njit
+def _velocity_update(h, model, commands, state, work, D, Q, project):
     """Solve Eq. (4) linearly implicitly for one step of h and update the state in place.
 
     ``(M + h D + h^2 K) a + C_q^T lambda = Q - h K u``, ``C_q a = Q_d`` (D: secant creep and
@@ -175,58 +260,17 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):  # noqa: C
         Status code ST_*.
     """
     q, u, out = state.q, state.u, state.out
-    M, K, C, Qd, Bq = work.M, work.K, work.C, work.Qd, work.Bq
+    Bq = work.Bq
     nw = Bq.shape[0]
     nb = model.body_mass.shape[0]
     n = NQB * nb
-    m = C.shape[0]
     nr = 1 + nw            # right-hand sides: Q and one unit brake torque per wheelset
-    X, blk, S, L, acc_cols = work.X, work.blk, work.schur, work.lam, work.acc
-    for r in range(m):
-        for c in range(m):
-            S[r, c] = 0.0
-    for b in range(nb):
-        o = NQB * b
-        rc, rp = body_constraint_rows(model, b)
-        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
-        for i in range(NQB):
-            ku = 0.0
-            for j in range(NQB):
-                blk[i, j] = M[o + i, o + j] + h * (D[o + i, o + j] + h * K[o + i, o + j])
-                ku += K[o + i, o + j] * u[o + j]
-            X[o + i, 0] = Q[o + i] - h * ku
-            for k in range(nw):
-                X[o + i, 1 + k] = Bq[k, o + i]
-            for t in range(cnt):
-                X[o + i, nr + t] = C[nth_row(t, rc, rp), o + i]
-        if not gauss_solve(blk, X[o:o + NQB, 0:nr + cnt]):
-            return ST_NONFINITE
-        # this body's rows of the Schur complement S lambda = C X_rhs - [Q_d, 0...]
-        for t in range(cnt):
-            r = nth_row(t, rc, rp)
-            for t2 in range(cnt):
-                acc = 0.0
-                for j in range(o, o + NQB):
-                    acc += C[r, j] * X[j, nr + t2]
-                S[r, nth_row(t2, rc, rp)] = acc
-            for c in range(nr):
-                acc = 0.0
-                for j in range(o, o + NQB):
-                    acc += C[r, j] * X[j, c]
-                L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
-    if not gauss_solve(S, L):
+    X, L, acc_cols = work.X, work.lam, work.acc
+    if not _body_blocks_and_schur(h, model, work, D, Q, u, nr):
         return ST_NONFINITE
-    # accelerations per right-hand side: a = X_rhs - X_C lambda
-    for b in range(nb):
-        o = NQB * b
-        rc, rp = body_constraint_rows(model, b)
-        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
-        for j in range(o, o + NQB):
-            for c in range(nr):
-                v = X[j, c]
-                for t in range(cnt):
-                    v -= X[j, nr + t] * L[nth_row(t, rc, rp), c]
-                acc_cols[j, c] = v
+    if not gauss_solve(work.schur, L):
+        return ST_NONFINITE
+    _accelerations(model, X, L, nr, acc_cols)
     tau = work.tau
     _brake_friction_torques(h, u, Bq, acc_cols, commands.brake_torque, tau, work.delassus,
                             work.bvec)
@@ -237,16 +281,7 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):  # noqa: C
         for b in range(nw):
             v += acc_cols[j, 1 + b] * tau[b]
         u[j] += h * v
-    # tread normal loads from the multipliers of the wheelset's two constraints
-    for i in range(nw):
-        l0 = L[2 * i, 0]
-        l1 = L[2 * i + 1, 0]
-        for b in range(nw):
-            l0 += L[2 * i, 1 + b] * tau[b]
-            l1 += L[2 * i + 1, 1 + b] * tau[b]
-        left, right = loads_from_multipliers(work.nmap[i], l0, l1)
-        state.tread_normal_loads[i, 0] = left
-        state.tread_normal_loads[i, 1] = right
+    _tread_loads(L, tau, work.nmap, state.tread_normal_loads)
     for j in range(n):
         q[j] += h * u[j]
     status = ST_OK
