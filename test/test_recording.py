@@ -175,7 +175,7 @@ def test_bogie_sim_record_killed_mid_run_leaves_a_complete_bag(sim, tmp_path, si
     """The tool records N lock-stepped periods (content known).
 
     Then the simulator streams in real time and the tool is killed mid-stream: exit 0, the bag
-    reads back with every stepped message, stamps of one period apart, log times = receive times
+    reads back with every stepped message, stamps of one period apart, log times = send times
     (wall clock).
     """
     _node, client, domain = sim

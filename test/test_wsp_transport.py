@@ -24,6 +24,7 @@ import pytest
 from ros_harness import REPO, NodeProcess, pick_domain_id, ros_env
 
 from bogie_sim_ros.wsp import load_scenario, run_wsp_test
+from bogie_sim_ros.wsp.bag import read_trace
 
 LOW = str(REPO / 'config' / 'wsp_low_adhesion.yaml')
 SHORT = ['--set', 'wsp_test.initial_speed=5.0']   # a stop of about 7 s (dry rail up to 20 m)
@@ -239,13 +240,21 @@ def test_campaign_over_ros_resets_between_runs_and_counts_refused_commands(tmp_p
     assert len({r['bag'] for r in runs}) == 2
     assert doc['summary']['completed'] == 2 and doc['summary']['complete']
     # each stop from the initial speed again (the reset between them) on its drawn rail: the
-    # demand is below both rails' adhesion, no WSP acts, the stops are those in-process
-    # 5 %: these short stops (about 20 m) feel the loop's latency at the brake application
-    # more than the 2 % of the full low-adhesion stop (test above); a stop from the wrong speed
-    # or on the other rail differs by far more
+    # demand is below both rails' adhesion, no WSP acts, the stops are those in-process.
+    # 2 %, as the full stop above: the loop's latency at the brake application (a few
+    # publish periods, 5 cm each at 5 m/s) is under 1 % of these 20 m; a stop from the wrong
+    # speed or on the other rail differs by far more
+    scenario = load_scenario(LOW, {'wsp_test.initial_speed': 5.0})
     for r, ref in zip(runs, local['runs'], strict=True):
         assert abs(r['stopping_distance'] - ref['stopping_distance']) <= \
-            0.05 * ref['stopping_distance']
+            0.02 * ref['stopping_distance']
+        # the stop starts at the state the runner answered with the demand (that of
+        # brake.time, or a later one when the loop lags), never before: the bag is in the
+        # order things were published (bogie_sim_record logs send times), not the order a
+        # lagging recorder received them in. 0.1 s: ten publish periods of loop latency
+        at = read_trace(Path(r['bag']), scenario)['demand_run_time']
+        brake_time = scenario.block['brake.time']
+        assert brake_time - 1e-9 <= at <= brake_time + 0.1, (at, brake_time)
     assert runs[-1]['refused_commands'].get('brake_pressure_demand', 0) > 0
 
 

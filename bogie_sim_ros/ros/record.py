@@ -24,11 +24,16 @@ every complete chunk on the disk, readable by rosbags, ``ros2 bag`` and Foxglove
 
 Log time
 --------
-Each message is logged at its **receive time** (wall clock, ns since the epoch), as
-``ros2 bag record`` does without ``--use-sim-time``: it is defined for every message, including
-the header-less std_msgs/Float64 topics, and orders the bag as the messages arrived. The
-simulation time stays in the messages (``header.stamp``, ``/clock``): plot against it with
-"use timestamp in header".
+Each message is logged at its **send time**: the DDS source timestamp its publisher gave it
+(wall clock, ns since the epoch), the receive time where the middleware gives none. It is
+defined for every message, including the header-less std_msgs/Float64 topics, and orders the
+bag as the messages were published, whatever this recorder's backlog. The receive time would
+not: a reader behind on the busy state topics takes a new topic's first message (a brake demand)
+at once and the states published before it later, so by receive time the demand would seem to
+come a fraction of a second earlier than it did. ``ros2 bag record`` logs the receive time.
+On one machine all publishers share the clock; across machines the send times are as good as
+the clocks agree. The simulation time stays in the messages (``header.stamp``, ``/clock``):
+plot against it with "use timestamp in header".
 
 Messages are written as received on the wire (``raw`` subscriptions: the CDR bytes, no
 deserialisation); :meth:`BagWriter.write` also takes message objects and serialises them with
@@ -341,7 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog='bogie_sim_record',
         description='Record the bogie simulator\'s topics into a rosbag2 MCAP bag (no ros2 '
                     'command needed). Ends, closing the bag, on SIGINT or SIGTERM.',
-        epilog='Log time = receive time (wall clock); simulation time is in the messages. '
+        epilog='Log time = send time (DDS source timestamp, wall clock); simulation time is in '
+               'the messages. '
                'ROS arguments (remapping, ...) after --ros-args.')
     parser.add_argument('-o', '--output',
                         help='bag to create: directory NAME (a trailing .mcap is dropped) '
@@ -504,8 +510,9 @@ def _subscribe_all(node, bag, topics, known, last_write):
 
     receiving = []
     for topic, name in topics.items():
-        def callback(data, topic=topic):
-            bag.write(topic, time.time_ns(), data)
+        def callback(data, info, topic=topic):
+            # the send time (module docstring, "Log time"); 0 where the rmw gives none
+            bag.write(topic, info.get('source_timestamp') or time.time_ns(), data)
             last_write[0] = time.monotonic()
             if not receiving:
                 # one line when the first message is in: a matched reader is not yet a

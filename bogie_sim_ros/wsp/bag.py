@@ -15,13 +15,16 @@ What comes from where (one sample per publish period, stamped with the simulatio
   ``right_contact`` (force.x, force.z) -- all matched to the period by their stamp;
 - cylinder pressure, available friction (``wheelset_<i>/brake_cylinder_pressure``,
   ``/adhesion``): std_msgs/Float64 carries no stamp; each topic has one message per period,
-  matched to the period whose ``joint_states`` arrived closest (the most common index offset
+  matched to the period whose ``joint_states`` was logged closest (the most common index offset
   over the whole topic, so a late delivery of one message does not shift it);
 - free air used: ``/diagnostics`` (``brake_air_used`` of ``<node>: wheelset_<i>``, about 1 Hz),
   interpolated in simulation time;
 - the demand instant: the first brake demand message (``brake_pressure_demand`` > 0, or
-  ``brake_torque`` > 0) with a value the node accepts; sample 0 is the last state received
-  before it, as in-process sample 0 is the state at which the demand is set;
+  ``brake_torque`` > 0) with a value the node accepts; sample 0 is the last state logged
+  before it, as in-process sample 0 is the state at which the demand is set. Logged means
+  sent in a bag of ``bogie_sim_record`` (it logs send times); a bag logged at receive times
+  (``ros2 bag record``) puts the demand too early by as much as its recorder lagged behind the
+  state topics at that moment, and the stop comes out longer by speed x that lag;
 - slip: (V - omega r0) / sqrt(V^2 + v_min^2) per axle, the kernel's definition
   (physics/integrator.py) with the nominal wheel radius r0 (the contact's rolling radius is
   not on the topics; centred on the tread they agree);
@@ -89,6 +92,10 @@ def _read(path: Path) -> dict:
             for conn, t_ns, raw in reader.messages(connections=connections):
                 out.setdefault(conn.topic, []).append(
                     (t_ns, reader.deserialize(raw, conn.msgtype)))
+        for entries in out.values():
+            # a topic with two publishers (a demand, a stray NaN) is in log order per chunk
+            # only: in log order throughout (stable: equal times keep the bag's order)
+            entries.sort(key=lambda e: e[0])
     except ConfigError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags' reader errors: one line
@@ -282,9 +289,11 @@ def read_trace(path, scenario) -> dict:
     """Rebuild the samples of one stop from the bag at ``path`` (see the module docstring).
 
     Returns ``{'trace': arrays as runner._Trace has them (from the demand on, up to and with
-    the first sample below stop.speed), 'tick', 'v0', 'distance', 'stopped',
-    'refused_commands', 'demand_index'}``; ConfigError (one line) for a bag that cannot hold
-    the scenario's stop (no simulator topics, other axle count, no demand).
+    the first sample below stop.speed), 'tick', 'v0', 'distance', 'stopped', 'timed_out',
+    'refused_commands', 'missing_from', 'incomplete', 'namespace', 'demand_run_time'}``
+    (the last: simulation time from the run's reset to sample 0, s); ConfigError (one
+    line) for a bag that cannot hold the scenario's stop (no simulator topics, other axle
+    count, no demand).
     """
     from ..physics.params import resolve_params
 
@@ -347,7 +356,9 @@ def read_trace(path, scenario) -> dict:
             'distance': float(x[0][k_end] - x[0][k0]),
             'stopped': w['stopped'], 'timed_out': w['timed_out'],
             'refused_commands': refused, 'missing_from': w['missing'],
-            'incomplete': incomplete, 'namespace': ns}
+            'incomplete': incomplete, 'namespace': ns,
+            # s of simulation time from the run's start (its reset) to sample 0
+            'demand_run_time': float(stamps[k0] - stamps[w['start']]) * 1e-9}
 
 
 def grade_bag(path, scenario, record: bool = True) -> dict:
