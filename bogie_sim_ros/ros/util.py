@@ -29,9 +29,15 @@ __all__ = [
 ]
 
 # State topics are meant for `ros2 topic echo`, `ros2 bag record`, PlotJuggler and controllers:
-# reliable/volatile is matched by reliable and best-effort subscribers alike.
+# reliable/volatile is matched by reliable and best-effort subscribers alike. The depth is what
+# makes reliable mean no sample lost: a sample the transport drops (a reader's shared-memory
+# queue full on a busy machine) is sent again only when the reader asks, in answer to the
+# writer's next heartbeat, and only while the writer still holds it. Fast DDS heartbeats every
+# 3 s (WriterTimes.heartbeat_period), more often at high byte rates (piggybacked), so the
+# history must span more than that: 1000 samples are 10 s at the default 100 Hz. It costs
+# about 6 MB of memory for the four-axle node (45 topics).
 STATE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10,
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 # Commands: only the newest value matters (latest wins), and a best-effort subscription is
@@ -44,9 +50,7 @@ COMMAND_QOS = QoSProfile(
 # is published, with deep queues so none is lost; commands best effort, because a reliable reader
 # does not match the best-effort publishers commands often come from (a best-effort one matches
 # both).
-STATE_RECORD_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+STATE_RECORD_QOS = STATE_QOS
 COMMAND_RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000,
     reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
