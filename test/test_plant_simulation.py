@@ -134,3 +134,43 @@ def test_scheduled_pressure_demands():
     with pytest.raises(ConfigError, match=r"'torque' schedules brake_schedule\.torques"):
         Simulation.from_params({'brake_schedule.times': [1.0], 'brake_schedule.wheelsets': [0],
                                 'brake_schedule.pressures': [1e5]})
+
+
+def test_all_valves_at_once_act_as_one_by_one_and_a_bad_array_changes_nothing():
+    """set_valves (what the WSP test runner calls each period) against the per-valve setters.
+
+    The same cylinder pressures after the same commands, bit for bit (same arithmetic).
+    """
+    one, many = Simulation.from_params(PNEUMATIC), Simulation.from_params(PNEUMATIC)
+    valves = np.array([[True, False], [False, True]])
+    for sim in (one, many):
+        for i in range(2):
+            sim.set_brake_pressure_demand(i, 3.0e5)
+    for i in range(2):
+        one.set_hold_valve(i, bool(valves[i, 0]))
+        one.set_dump_valve(i, bool(valves[i, 1]))
+    many.set_valves(valves)
+    for sim in (one, many):
+        sim.advance(0.3)
+    assert [w.brake_cylinder_pressure for w in one.wheelsets] == \
+        [w.brake_cylinder_pressure for w in many.wheelsets]
+    for bad in (np.array([True, False]), np.array([[1, 0], [0, 1]]), [[True, False]]):
+        with pytest.raises(ValueError, match=r'\(2, 2\) bool'):
+            many.set_valves(bad)
+    assert list(many.plant.actuators.hold) == [1.0, 0.0]   # the last valid command stays
+    with pytest.raises(ValueError, match="actuator is 'torque'"):
+        Simulation.from_params({'initial_speed': 20.0}).set_valves(valves)
+
+
+def test_the_wheelset_arrays_are_the_snapshots_numbers():
+    """wheelset_arrays (the WSP test's per-tick sample) holds exactly the snapshot fields."""
+    sim = Simulation.from_params(PNEUMATIC)
+    for i in range(2):
+        sim.set_brake_pressure_demand(i, 3.0e5)
+    sim.advance(0.5)
+    arrays, snaps = sim.wheelset_arrays(), sim.wheelsets
+    for name, got in arrays.items():
+        want = [w.position[0] for w in snaps] if name == 'position_x' else \
+            [getattr(w, name) for w in snaps]
+        assert np.array_equal(got, np.asarray(want, dtype=float)), name
+    assert arrays['brake_cylinder_pressure'][0] > 0.0 and arrays['speed'][0] < 20.0

@@ -306,6 +306,20 @@ class BrakeActuators:
         """Energise (True) or release the dump valve of wheelset i (cylinder vented)."""
         self.dump[i] = self._valve('dump', i, on)
 
+    def set_valves(self, valves):
+        """Set every wheelset's hold and dump valve at once.
+
+        ``valves``: (nw, 2) bool, per wheelset (hold, dump), energised = True. One check for
+        all (CommandError; nothing changes then).
+        """
+        self._require_pneumatic('valves', valves)
+        arr = np.asarray(valves)
+        if arr.shape != (self.num_wheelsets, 2) or arr.dtype != np.bool_:
+            raise CommandError('valves', valves, f'expected a ({self.num_wheelsets}, 2) bool '
+                               'array (hold, dump per wheelset)')
+        self.hold[:] = arr[:, 0]
+        self.dump[:] = arr[:, 1]
+
     def reset(self):
         """Cylinders empty, valves released, no demand, air counters at zero."""
         for a in (self.AS, self.demand_line, self.valve_line, self.demand, self.hold,

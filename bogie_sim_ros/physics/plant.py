@@ -104,6 +104,12 @@ class Plant:
         self.sensors.reset(q[self.data.spin_index])
         self.data.clock[0] = 0.0
 
+    def outputs_arrays(self):
+        """Return :meth:`wheelset_outputs` of every wheelset as arrays (nw,), copies (SI)."""
+        return {'brake_cylinder_pressure': self.data.AS[:, S_PRESSURE].copy(),
+                'brake_air_used': self.data.AS[:, S_AIR].copy(),
+                'sensor_angular_velocity': self.data.SS[:, S_OMEGA].copy()}
+
     def wheelset_outputs(self, i):
         """Return the plant's fields of wheelset i's ``WheelsetState`` (SI)."""
         return {'brake_cylinder_pressure': float(self.data.AS[i, S_PRESSURE]),

@@ -144,6 +144,14 @@ class CommandSetters:
         """
         self.plant.actuators.set_dump_valve(i, on)
 
+    def set_valves(self, valves):
+        """Set the hold and dump valves of every wheelset (brake.actuator 'pneumatic').
+
+        ``valves``: (nw, 2) bool, a row (hold, dump) per wheelset, what a WSP controller
+        returns each period; :meth:`set_hold_valve` / :meth:`set_dump_valve` set one.
+        """
+        self.plant.actuators.set_valves(valves)
+
     def release_brakes(self):
         """Set every brake command to zero, whatever the actuator: what a watchdog does.
 

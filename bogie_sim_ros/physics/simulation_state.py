@@ -7,6 +7,8 @@ Everything is SI, in the track frame (x forward, y left, z up).
 """
 from dataclasses import dataclass
 
+import numpy as np
+
 from . import model as mdl
 
 __all__ = ['BodyState', 'StateAccess', 'WheelsetState']
@@ -79,6 +81,29 @@ class StateAccess:
     def wheelsets(self):
         """List of :class:`WheelsetState` snapshots, index 0 = leading wheelset."""
         return [self._wheelset_state(i) for i in range(self.num_wheelsets)]
+
+    def wheelset_arrays(self):
+        """Return the fields of :attr:`wheelsets` a sampler reads each tick, as arrays (copies).
+
+        Index 0 = leading wheelset. ``speed``, ``angular_velocity``, ``position_x`` (track
+        frame, m), ``slip_ratio``, ``brake_torque`` and the plant's
+        ``brake_cylinder_pressure``, ``brake_air_used``, ``sensor_angular_velocity``: (nw,);
+        ``normal_loads``, ``longitudinal_creep_forces``, ``friction_coefficients``,
+        ``frictional_power``: (nw, 2), (left, right). The same numbers as the snapshots, for
+        the cost of a few array copies instead of one snapshot object per wheelset (the WSP
+        test samples every 10 ms of a stop).
+        """
+        bases = mdl.NQB * np.arange(self.num_wheelsets)
+        q, u, o = self.state.q, self.state.u, self.state.out
+        out = {'speed': u[bases + mdl.IX], 'angular_velocity': u[bases + mdl.ISPIN],
+               'position_x': q[bases + mdl.IX], 'slip_ratio': o[:, mdl.O_SLIP].copy(),
+               'brake_torque': o[:, mdl.O_TB].copy()}
+        for name, slot in (('normal_loads', mdl.O_N), ('longitudinal_creep_forces', mdl.O_FX),
+                           ('friction_coefficients', mdl.O_MU),
+                           ('frictional_power', mdl.O_POWER)):
+            out[name] = o[:, slot:slot + 2].copy()
+        out.update(self.plant.outputs_arrays())
+        return out
 
     def _wheelset_state(self, i):
         # the arrays as Python floats in one call each (a snapshot is taken at every publish

@@ -52,46 +52,56 @@ def figure_settings(params: dict, block: dict, num_axles: int) -> dict:
 
 
 class _Trace:
-    """Samples of a stop, one row per tick (lists, turned into arrays at the end).
+    """Samples of a stop, one row per tick (arrays stacked at the end).
 
     The keys of :mod:`.metrics` plus, for the plots, the axles' peripheral speeds, their brake
     (cylinder pressure in Pa, or torque in N m), its demand (same unit) and the track x.
+    Per-axle keys are (nw, n), ``frictional_power`` (nw, 2, n).
     """
 
     _AXLE = ('peripheral_speed', 'slip', 'brake', 'brake_demand', 'demand_torque', 'air',
-             'friction', 'creep_force', 'normal_load', 'track_x')
+             'friction', 'creep_force', 'normal_load', 'track_x', 'frictional_power')
 
     def __init__(self, nw):
         self.time, self.speed = [], []
         for name in self._AXLE:
-            setattr(self, name, [[] for _ in range(nw)])
-        self.frictional_power = [[[], []] for _ in range(nw)]
+            setattr(self, name, [])
 
-    def sample(self, wheelsets, t_rel, r0, origin, pneumatic, demand, demand_torque):
-        """Append one sample; ``demand`` and ``demand_torque``: per axle, now."""
+    def sample(self, ws, t_rel, r0, origin, pneumatic, demand, demand_torque):
+        """Append one sample of ``ws`` (:meth:`.Simulation.wheelset_arrays`).
+
+        ``demand`` and ``demand_torque``: per axle, now.
+        """
         self.time.append(t_rel)
-        self.speed.append(float(np.mean([ws.speed for ws in wheelsets])))
-        for i, ws in enumerate(wheelsets):
-            self.peripheral_speed[i].append(ws.angular_velocity * r0)
-            self.slip[i].append(ws.slip_ratio)
-            # pneumatic: cylinder pressure (Pa) and free air (m^3); torque: torque (N m)
-            self.brake[i].append(ws.brake_cylinder_pressure if pneumatic else ws.brake_torque)
-            self.brake_demand[i].append(demand[i])
-            self.demand_torque[i].append(demand_torque[i])
-            self.air[i].append(ws.brake_air_used if pneumatic else math.nan)
-            mu = ws.friction_coefficients
-            self.friction[i].append(0.5 * (mu[0] + mu[1]))
-            # forces on the wheel oppose the slip: braking gives Fx < 0
-            self.creep_force[i].append(-(ws.longitudinal_creep_forces[0]
-                                         + ws.longitudinal_creep_forces[1]))
-            self.normal_load[i].append(ws.normal_loads[0] + ws.normal_loads[1])
-            for side in range(2):
-                self.frictional_power[i][side].append(ws.frictional_power[side])
-            # track coordinate of the adhesion zones: wheelset 0 starts at x = 0
-            self.track_x[i].append(ws.position[0] - origin)
+        speed = ws['speed']
+        self.speed.append(float(speed.sum()) / len(speed))   # np.mean's sum and division
+        self.peripheral_speed.append(ws['angular_velocity'] * r0)
+        self.slip.append(ws['slip_ratio'])
+        # pneumatic: cylinder pressure (Pa) and free air (m^3); torque: torque (N m)
+        self.brake.append(ws['brake_cylinder_pressure'] if pneumatic else ws['brake_torque'])
+        self.brake_demand.append(demand)
+        self.demand_torque.append(demand_torque)
+        self.air.append(ws['brake_air_used'] if pneumatic
+                        else np.full(len(ws['speed']), math.nan))
+        mu = ws['friction_coefficients']
+        self.friction.append(0.5 * (mu[:, 0] + mu[:, 1]))
+        # forces on the wheel oppose the slip: braking gives Fx < 0
+        fx = ws['longitudinal_creep_forces']
+        self.creep_force.append(-(fx[:, 0] + fx[:, 1]))
+        self.normal_load.append(ws['normal_loads'][:, 0] + ws['normal_loads'][:, 1])
+        self.frictional_power.append(ws['frictional_power'])
+        # track coordinate of the adhesion zones: wheelset 0 starts at x = 0
+        self.track_x.append(ws['position_x'] - origin)
 
     def arrays(self):
-        return {k: np.asarray(v, dtype=float) for k, v in vars(self).items()}
+        out = {'time': np.asarray(self.time, dtype=float),
+               'speed': np.asarray(self.speed, dtype=float)}
+        for name in self._AXLE:
+            rows = getattr(self, name)
+            # one row per tick: the tick axis goes last (contiguous, so that the figures'
+            # sums run in the order of a trace built axis by axis)
+            out[name] = np.ascontiguousarray(np.moveaxis(np.asarray(rows, dtype=float), 0, -1))
+        return out
 
 
 def _failed(message, conditions=None, trace=None):
@@ -102,8 +112,8 @@ def _failed(message, conditions=None, trace=None):
     return out
 
 
-def _valves(controller, controller_spec, t_rel, wheelsets, nw):
-    sensed = np.array([ws.sensor_angular_velocity for ws in wheelsets])
+def _valves(controller, controller_spec, t_rel, ws, nw):
+    sensed = ws['sensor_angular_velocity']
     try:
         valves = controller.step(t_rel, sensed)
     except Exception as exc:  # noqa: BLE001 - the controller under test
@@ -121,19 +131,18 @@ def _stop_loop(sim, block, controller, controller_spec, tick, trace, origin):
     v_stop, max_time, ramp = block['stop.speed'], block['stop.max_time'], block['brake.ramp_time']
     chain = sim.plant.actuators
 
-    def demand_now(wheelsets, share):
+    def demand_now(ws, share):
         if pressures:   # the torque the demanded pressure gives (the plant's force chain)
-            return demand, [chain.torque_from_pressure(demand[i], abs(ws.speed))
-                            for i, ws in enumerate(wheelsets)]
+            return demand, [chain.torque_from_pressure(demand[i], abs(v))
+                            for i, v in enumerate(ws['speed'].tolist())]
         return [share * d for d in demand], [share * d for d in demand]
 
     t0 = sim.time
-    wheelsets = sim.wheelsets
+    ws = sim.wheelset_arrays()
     if pressures:
         for i in range(nw):
             sim.set_brake_pressure_demand(i, demand[i])
-    trace.sample(wheelsets, 0.0, r0, origin, pneumatic,
-                 *demand_now(wheelsets, 1.0 if ramp <= 0.0 else 0.0))
+    trace.sample(ws, 0.0, r0, origin, pneumatic, *demand_now(ws, 1.0 if ramp <= 0.0 else 0.0))
     while True:
         t_rel = sim.time - t0
         # linear build-up of a torque demand, evaluated mid-tick (staircase of the ramp)
@@ -142,14 +151,11 @@ def _stop_loop(sim, block, controller, controller_spec, tick, trace, origin):
             for i in range(nw):
                 sim.set_brake_torque(i, share * demand[i])
         if controller is not None:
-            valves = _valves(controller, controller_spec, t_rel, wheelsets, nw)
-            for i in range(nw):
-                sim.set_hold_valve(i, bool(valves[i, 0]))
-                sim.set_dump_valve(i, bool(valves[i, 1]))
+            sim.set_valves(_valves(controller, controller_spec, t_rel, ws, nw))
         sim.advance(tick)
-        wheelsets = sim.wheelsets
+        ws = sim.wheelset_arrays()
         t_rel = sim.time - t0
-        trace.sample(wheelsets, t_rel, r0, origin, pneumatic, *demand_now(wheelsets, share))
+        trace.sample(ws, t_rel, r0, origin, pneumatic, *demand_now(ws, share))
         if trace.speed[-1] <= v_stop:
             return True
         if t_rel >= max_time:
