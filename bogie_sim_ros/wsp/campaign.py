@@ -595,8 +595,10 @@ def runs_per_minute(scenario_path: str, runs: int | None = None, jobs: int | Non
     (no draws: every run is the scenario's stop) on ``jobs`` local processes (default: all
     cores), or on the Dask cluster of ``client`` (``jobs`` then only sets the default number
     of runs); the wall time covers the runs only, from the first submitted to the last done
-    (process start-up included), not the reference stop. Returns ``{'runs_per_minute',
-    'runs', 'jobs', 'wall_time'}``.
+    (process start-up included), not the reference stop. That is run first, in this process,
+    as :func:`run_wsp_test` runs it: the local workers then start as a campaign's do, forked
+    from a process that has loaded the kernels and the model table. Returns
+    ``{'runs_per_minute', 'runs', 'jobs', 'wall_time'}``.
     """
     from .scenario import load_scenario
 
@@ -604,6 +606,7 @@ def runs_per_minute(scenario_path: str, runs: int | None = None, jobs: int | Non
     jobs = default_jobs() if jobs is None else jobs
     runs = 2 * jobs if runs is None else runs
     block = scenario.block
+    reference_of(scenario.params, block, scenario.num_axles, record=False)
     tasks_done = []
     t0 = time.monotonic()
     tasks = [{'params': scenario.params, 'block': block, 'controller': controller,
