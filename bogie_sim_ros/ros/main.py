@@ -125,8 +125,11 @@ def main(args=None) -> int:
         return 0   # a signal during start-up: what was started is stopped (finally clauses)
 
 
-def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 - to split
-    """Start (a signal ends the start at once, :class:`.startup.StartupSignals`), then spin."""
+def _init_rcl(argv):
+    """Check the arguments and initialise rcl: ``(param sources, own args)``, or an exit status.
+
+    Errors are one line on stderr (status 2); ``--help`` prints the help and exits.
+    """
     try:
         sources = params_file_sources(argv)
     except ConfigError as exc:
@@ -146,6 +149,32 @@ def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 
         first = first.split(', at /')[0]  # drop rcl's C source locations
         print(f'{PROG}: error: invalid ROS arguments: {first}', file=sys.stderr)
         return 2
+    return sources, own_args
+
+
+def _go_live(node, signals) -> None:
+    """Start the physics and publish; then what the running node no longer needs goes."""
+    node.start()
+    signals.disarm()
+    node.get_logger().info('running: first state published')
+    node.use_realtime_executor()  # before the first spin: its workers inherit it
+    # every kernel is loaded now (the last one by start's first publish): LLVM's pages
+    # are not needed any more (footprint.py; ~10 ms, the GIL held for 1 ms of it)
+    released = release_llvm_pages()
+    node.get_logger().debug(f'released {released:.1f} MB of LLVM pages')
+    # The start-up's objects (numba's, scipy's, the modules': hundreds of thousands)
+    # live as long as the node: moved out of the collector's reach, a full collection
+    # no longer scans them. It took 20-67 ms here, with the physics thread waiting;
+    # a flood of commands (Python objects each) makes such collections frequent.
+    gc.freeze()
+
+
+def _main(argv, stop, signals, t_start) -> int:
+    """Start (a signal ends the start at once, :class:`.startup.StartupSignals`), then spin."""
+    started = _init_rcl(argv)
+    if isinstance(started, int):
+        return started
+    sources, own_args = started
     try:
         opts = build_parser().parse_args(own_args)
     except SystemExit:  # --help, or a one-line argument error
@@ -174,19 +203,7 @@ def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 
             # during the build (or within about a second); else while running (below).
             node.refuse_namesake(stop)
         if not stop.is_set():
-            node.start()
-            signals.disarm()
-            node.get_logger().info('running: first state published')
-            node.use_realtime_executor()  # before the first spin: its workers inherit it
-            # every kernel is loaded now (the last one by start's first publish): LLVM's pages
-            # are not needed any more (footprint.py; ~10 ms, the GIL held for 1 ms of it)
-            released = release_llvm_pages()
-            node.get_logger().debug(f'released {released:.1f} MB of LLVM pages')
-            # The start-up's objects (numba's, scipy's, the modules': hundreds of thousands)
-            # live as long as the node: moved out of the collector's reach, a full collection
-            # no longer scans them. It took 20-67 ms here, with the physics thread waiting;
-            # a flood of commands (Python objects each) makes such collections frequent.
-            gc.freeze()
+            _go_live(node, signals)
         while not stop.is_set() and rclpy.ok() and node.error is None:
             running['executor'].spin_once(timeout_sec=0.1)
             node.refuse_namesake()  # an older namesake seen late (slow discovery): exit 2
@@ -206,7 +223,6 @@ def _main(argv, stop, signals, t_start) -> int:  # noqa: C901, PLR0912, PLR0915 
     finally:
         _stop_all(running)
     return status
-
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -540,7 +540,30 @@ def _progress_line(k: int, total: int, result: dict, per_run: float) -> str:
             + (f'; about {left / 60.0:.1f} min left' if left > 0 else ''))
 
 
-def run_wsp_test_ros(scenario, namespace: str = '', runs: int | None = None, seed: int = 0,  # noqa: PLR0915 - to split
+def _graded_stop(ros, sim, scenario, overrides: dict, bag_path: Path, record: bool):
+    """Drive one stop over ROS into ``bag_path`` and grade its bag: ``(result, lost)``.
+
+    ``lost``: why the simulator node was lost (the campaign ends), else None. A stop cut
+    short or a bag that cannot be graded gives a failed run with the reason.
+    """
+    from ..wsp.bag import grade_bag
+
+    reason = lost = None
+    try:
+        reason = drive_stop(ros, sim, bag_path, overrides)
+    except RunAbortedError as exc:
+        reason = str(exc)
+    except SimulatorLostError as exc:
+        reason = lost = str(exc)
+    if reason is None:
+        try:
+            return grade_bag(bag_path, scenario, record=record), None
+        except ConfigError as exc:   # the bag lacks the demand, a topic...
+            reason = f'the recorded bag cannot be graded: {exc}'
+    return _failed_run(reason, bag_path, scenario), lost
+
+
+def run_wsp_test_ros(scenario, namespace: str = '', runs: int | None = None, seed: int = 0,
                      controller_timeout: float = 30.0, bag_dir: Path | None = None,
                      overrides: dict | None = None, progress: bool = True) -> dict:
     """Run the WSP test over ROS against the external controller; the result as in-process.
@@ -586,22 +609,10 @@ def run_wsp_test_ros(scenario, namespace: str = '', runs: int | None = None, see
                     except ConfigError as exc:
                         lost = f'campaign ended after run {k - 1}: {exc}'
                         break
-                bag_path = bag_dir / f'{stem}_{stamp}_run{k:03d}'
                 t_run = time.monotonic()
-                reason = None
-                try:
-                    reason = drive_stop(ros, sim, bag_path, d['overrides'])
-                except RunAbortedError as exc:
-                    reason = str(exc)
-                except SimulatorLostError as exc:
-                    reason = lost = str(exc)
-                if reason is None:
-                    try:
-                        result = grade_bag(bag_path, scenario, record=runs is None)
-                    except ConfigError as exc:   # the bag lacks the demand, a topic...
-                        reason = f'the recorded bag cannot be graded: {exc}'
-                if reason is not None:
-                    result = _failed_run(reason, bag_path, scenario)
+                result, lost = _graded_stop(ros, sim, scenario, d['overrides'],
+                                            bag_dir / f'{stem}_{stamp}_run{k:03d}',
+                                            record=runs is None)
                 result.update(index=k, conditions=d['conditions'],
                               wall_time=time.monotonic() - t_run)
                 done.append(result)
