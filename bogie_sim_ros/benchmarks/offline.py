@@ -110,19 +110,25 @@ def bench_steps(rep, Simulation, quick):
 def bench_four_axle(rep, Simulation, quick):
     """``four_axle_rtf``: the four-axle vehicle at 1 kHz offline, with its per-step percentiles.
 
-    Braking at 5 kN m per axle from 30 m/s (config/four_axle_vehicle.yaml); the median and 99th
+    Braking at 5 kN m per axle from 30 m/s (config/four_axle_vehicle.yaml), the median of
+    three runs (one with ``quick``) as for the other real-time factors; the median and 99th
     percentile of Simulation.step.
     """
     path = config_path('four_axle_vehicle.yaml')
     warm = Simulation.from_params_file(path)
     warm.advance(0.05)
     duration = 5.0 if quick else 20.0
-    sim = Simulation.from_params_file(path)
-    for i in range(sim.num_wheelsets):
-        sim.set_brake_torque(i, 5000.0)
-    wall, cpu = _timed_advance(sim, duration)
-    rep.add('four_axle_rtf', duration / wall, 'x', target=('>=', 30.0))
-    rep.add('four_axle_rtf_cpu', duration / cpu, 'x')
+    ratios, cpu_ratios = [], []
+    for _ in range(1 if quick else 3):
+        sim = Simulation.from_params_file(path)
+        for i in range(sim.num_wheelsets):
+            sim.set_brake_torque(i, 5000.0)
+        wall, cpu = _timed_advance(sim, duration)
+        ratios.append(duration / wall)
+        cpu_ratios.append(duration / cpu)
+    rep.detail('four_axle_rtf_runs', ratios)
+    rep.add('four_axle_rtf', float(np.median(ratios)), 'x', target=('>=', 30.0))
+    rep.add('four_axle_rtf_cpu', float(np.median(cpu_ratios)), 'x')
     samples = _step_samples(Simulation, 'four_axle_vehicle.yaml', 2000 if quick else 8000)
     rep.add('four_axle_step_us_p50', percentile(samples, 50), 'us', target=('<=', 33.0))
     rep.add('four_axle_step_us_p99', percentile(samples, 99), 'us')
