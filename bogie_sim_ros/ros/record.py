@@ -506,6 +506,7 @@ def _subscribe_all(node, bag, topics, known, last_write):
     """Subscribe to every topic of ``topics``, each message written to ``bag`` as it comes."""
     from rclpy.qos import ReliabilityPolicy
 
+    from .plant_topics import PLANT_COMMANDS
     from .util import COMMAND_RECORD_QOS, STATE_RECORD_QOS
 
     receiving = []
@@ -520,7 +521,12 @@ def _subscribe_all(node, bag, topics, known, last_write):
                 # waits for this before counting on the recording
                 receiving.append(topic)
                 print(f'receiving: first message on {topic}', flush=True)
-        command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
+        # a command topic by its name, whatever is discovered by now: its publishers are
+        # often best effort, which a reliable reader does not match (the plant's commands
+        # included: deciding those by the publishers seen so far was a race that a
+        # publisher discovered late lost, and its messages never reached the bag)
+        command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS or \
+            topic.rsplit('/', 1)[-1] in PLANT_COMMANDS
         others_best_effort = topic not in known and any(
             info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
             for info in node.get_publishers_info_by_topic(topic))
