@@ -115,6 +115,67 @@ def test_grading_the_bag_again_gives_the_same_figures(over_ros, tmp_path, capsys
         assert graded[key] == run[key], key
 
 
+def _copy_bag_with_receive_lag(bag: Path, out: Path, lag_ns: int, keep_publish: bool) -> Path:
+    """Copy ``bag`` as a recorder that lags would log it: state topics ``lag_ns`` late.
+
+    The log time of every message that is not a command is its send time plus ``lag_ns``
+    (what a receive-time recorder behind on the busy state topics writes); commands keep
+    theirs (a new topic's first message is taken at once). ``keep_publish``: the publish times
+    stay the send times (as Jazzy's ``ros2 bag record`` writes them), else they are 0.
+    """
+    import shutil
+
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    from bogie_sim_ros.wsp.bag import COMMAND_TOPICS
+
+    out.mkdir()
+    shutil.copy(bag / 'metadata.yaml', out / 'metadata.yaml')
+    (src,) = sorted(bag.glob('*.mcap'))
+    with open(src, 'rb') as f_in, open(out / src.name, 'wb') as f_out:
+        writer = Writer(f_out)
+        writer.start(profile='ros2')
+        schemas, channels = {}, {}
+        for schema, channel, msg in make_reader(f_in).iter_messages():
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding,
+                                                            schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id])
+            command = channel.topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
+            log_time = msg.log_time + (0 if command else lag_ns)
+            writer.add_message(channels[channel.id], log_time, msg.data,
+                               msg.log_time if keep_publish else 0, msg.sequence)
+        writer.finish()
+    return out
+
+
+def test_a_bag_logged_at_receive_times_grades_at_its_send_times(over_ros, tmp_path):
+    """A rig's bag (``ros2 bag record``: log time = receive time, publish time = send time).
+
+    A recorder 0.2 s behind on the state topics: graded at the publish times, the stop is the
+    one of the original bag; graded at the log times (publish times absent) it starts 0.2 s
+    before the demand and is longer by about 0.2 s x the initial speed (25 m/s: 5 m).
+    """
+    from bogie_sim_ros.wsp.bag import grade_bag
+
+    run = over_ros['doc']['runs'][0]
+    scenario = load_scenario(LOW)
+    lag = 200_000_000
+    kept = grade_bag(_copy_bag_with_receive_lag(Path(run['bag']), tmp_path / 'kept', lag, True),
+                     scenario, record=False)
+    for key in ('stopping_distance', 'stopping_time', 'mean_deceleration',
+                'adhesion_utilisation'):
+        assert kept[key] == run[key], key
+    lost = grade_bag(_copy_bag_with_receive_lag(Path(run['bag']), tmp_path / 'lost', lag, False),
+                     scenario, record=False)
+    v0 = scenario.block['initial_speed']
+    assert lost['stopping_distance'] - run['stopping_distance'] == \
+        pytest.approx(0.2 * v0, abs=2 * 0.01 * v0)   # two publish periods of 10 ms
+
+
 def test_no_controller_is_one_line_and_exit_2(tmp_path):
     domain = pick_domain_id()
     with open(tmp_path / 'runner.log', 'wb') as log:

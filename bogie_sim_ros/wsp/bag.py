@@ -72,9 +72,20 @@ def _stamp(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
+#: What grading reads, by topic name.
+_WANTED = re.compile(r'.*/(wheelset_\d+/(' + '|'.join(WHEELSET_TOPICS) + r')|joint_states)$'
+                     r'|^/diagnostics$')
+
+
 def _read(path: Path) -> dict:
-    """{topic: [(log time ns, message), ...]} of every topic grading uses, in log order."""
-    from rosbags.highlevel import AnyReader
+    """{topic: [(time ns, message), ...]} of every topic grading uses, in time order.
+
+    The time is each message's send time where the bag has it: MCAP's ``publish_time``
+    (``bogie_sim_record`` logs send times; Jazzy's ``ros2 bag record`` writes the middleware's
+    send time there and its receive time as the log time), else the log time (a sqlite3 bag, a
+    zero publish time). Send times keep the order things were published in; receive times
+    carry the recorder's lag, different per topic (bogie_sim_record's module docstring).
+    """
     from rosbags.typesys import Stores, get_typestore
 
     bag = path.parent if path.is_file() else path
@@ -83,25 +94,49 @@ def _read(path: Path) -> dict:
             if any(bag.glob('*.mcap')) else ''
         raise ConfigError(f'--grade {path}: not a rosbag2 bag directory with metadata.yaml'
                           f'{hint}')
-    wanted = re.compile(r'.*/(wheelset_\d+/(' + '|'.join(WHEELSET_TOPICS) + r')|joint_states)$'
-                        r'|^/diagnostics$')
-    out = {}
+    typestore = get_typestore(Stores.ROS2_JAZZY)
     try:
-        with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-            connections = [c for c in reader.connections if wanted.match(c.topic)]
-            for conn, t_ns, raw in reader.messages(connections=connections):
-                out.setdefault(conn.topic, []).append(
-                    (t_ns, reader.deserialize(raw, conn.msgtype)))
-        for entries in out.values():
-            # a topic with two publishers (a demand, a stray NaN) is in log order per chunk
-            # only: in log order throughout (stable: equal times keep the bag's order)
-            entries.sort(key=lambda e: e[0])
+        mcaps = sorted(bag.glob('*.mcap'))
+        out = _read_mcap(mcaps, typestore) if mcaps else _read_any(bag, typestore)
     except ConfigError:
         raise
-    except Exception as exc:  # noqa: BLE001 - rosbags' reader errors: one line
+    except Exception as exc:  # noqa: BLE001 - rosbags' and mcap's reader errors: one line
         raise ConfigError(f'--grade {path}: cannot read the bag: '
                           f'{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}'
                           ) from None
+    for entries in out.values():
+        # a topic with two publishers (a demand, a stray NaN) is in time order per writer
+        # only: in time order throughout (stable: equal times keep the bag's order)
+        entries.sort(key=lambda e: e[0])
+    return out
+
+
+def _read_mcap(files, typestore) -> dict:
+    """Read the wanted topics of MCAP files, at their publish times (log time where 0)."""
+    from mcap.reader import make_reader
+
+    out = {}
+    for name in files:
+        with open(name, 'rb') as stream:
+            reader = make_reader(stream)
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if schema is None or not _WANTED.match(channel.topic):
+                    continue
+                t_ns = message.publish_time or message.log_time
+                out.setdefault(channel.topic, []).append(
+                    (t_ns, typestore.deserialize_cdr(message.data, schema.name)))
+    return out
+
+
+def _read_any(bag, typestore) -> dict:
+    """Read the wanted topics of any other rosbag2 bag (sqlite3), at their log times."""
+    from rosbags.highlevel import AnyReader
+
+    out = {}
+    with AnyReader([bag], default_typestore=typestore) as reader:
+        connections = [c for c in reader.connections if _WANTED.match(c.topic)]
+        for conn, t_ns, raw in reader.messages(connections=connections):
+            out.setdefault(conn.topic, []).append((t_ns, reader.deserialize(raw, conn.msgtype)))
     return out
 
 
