@@ -22,9 +22,9 @@ What comes from where (one sample per publish period, stamped with the simulatio
 - the demand instant: the first brake demand message (``brake_pressure_demand`` > 0, or
   ``brake_torque`` > 0) with a value the node accepts; sample 0 is the last state logged
   before it, as in-process sample 0 is the state at which the demand is set. Logged means
-  sent in a bag of ``bogie_sim_record`` (it logs send times); a bag logged at receive times
-  (``ros2 bag record``) puts the demand too early by as much as its recorder lagged behind the
-  state topics at that moment, and the stop comes out longer by speed x that lag;
+  sent: grading orders by send time (:func:`_read`); a bag with receive times only (sqlite3)
+  puts the demand too early by as much as its recorder lagged behind the state topics at that
+  moment, and the stop comes out longer by speed x that lag;
 - slip: (V - omega r0) / sqrt(V^2 + v_min^2) per axle, the kernel's definition
   (physics/integrator.py) with the nominal wheel radius r0 (the contact's rolling radius is
   not on the topics; centred on the tread they agree);
