@@ -525,8 +525,8 @@ def _subscribe_all(node, bag, topics, known, last_write):
         # often best effort, which a reliable reader does not match (the plant's commands
         # included: deciding those by the publishers seen so far was a race that a
         # publisher discovered late lost, and its messages never reached the bag)
-        command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS or \
-            topic.rsplit('/', 1)[-1] in PLANT_COMMANDS
+        leaf = topic.rsplit('/', 1)[-1]
+        command = leaf in COMMAND_TOPICS or leaf in PLANT_COMMANDS
         others_best_effort = topic not in known and any(
             info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
             for info in node.get_publishers_info_by_topic(topic))

@@ -62,7 +62,7 @@ class _Trace:
     _AXLE = ('peripheral_speed', 'slip', 'brake', 'brake_demand', 'demand_torque', 'air',
              'friction', 'creep_force', 'normal_load', 'track_x', 'frictional_power')
 
-    def __init__(self, nw):
+    def __init__(self):
         self.time, self.speed = [], []
         for name in self._AXLE:
             setattr(self, name, [])
@@ -189,7 +189,7 @@ def run_stop(params: dict, block: dict, controller_spec: str = NONE, conditions=
     tick = controller.period if controller is not None else block['sample_period']
     n_tick = max(1, round(float(tick / dt)))   # float(): a numpy scalar's round() may not be int
     tick = n_tick * dt
-    trace = _Trace(nw)
+    trace = _Trace()
     try:
         sim.advance(block['brake.time'])   # free rolling up to the demand
         x0 = sim.wheelsets[0].distance
