@@ -16,7 +16,8 @@ $(BIN)/python:
 
 $(STAMP): setup.py package.xml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[ros,test,bench]'
-	@# build the default contact table and compile the kernels now, not at the first start
+	@# the default model table now, not at the first start (from the shipped contact table;
+	@# the kernels come compiled with the package, else they are compiled here)
 	$(BIN)/bogie_sim_node --prepare
 	@touch $@
 

@@ -9,16 +9,19 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # physics/data/tables: the contact tables of the shipped parameter files' profile sets
-    package_data={package_name: ['physics/data/*', 'physics/data/tables/*.npz.xz']},
+    # physics/data/tables: the contact tables of the shipped parameter files' profile sets;
+    # physics/data/kernels: their compiled kernels (physics/shipped_kernels.py)
+    package_data={package_name: ['physics/data/*', 'physics/data/tables/*.npz.xz',
+                                 'physics/data/kernels/*.tar.xz']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     python_requires='>=3.11',
-    # The numeric core: plain PyPI packages (Debian/rosdep keys in package.xml).
-    install_requires=['numpy', 'scipy', 'pyyaml', 'numba', 'matplotlib'],
+    # The numeric core: plain PyPI packages (Debian/rosdep keys in package.xml). numba exactly
+    # the version the shipped kernels were compiled by: with another, the first start compiles.
+    install_requires=['numpy', 'scipy', 'pyyaml', 'numba==0.68.1', 'matplotlib'],
     extras_require={
         # ROS 2 Jazzy from PyPI, for machines without an apt ROS. Deliberately an extra: inside a
         # ROS workspace rclpy and the messages come from the distribution, and colcon never

@@ -165,6 +165,38 @@ def test_damaged_entry_is_reported_removed_and_absent(tmp_path, caplog, how, map
     assert not path.exists()
 
 
+def test_streamed_array_is_written_as_the_whole_array_would_be(tmp_path):
+    """An array written part by part (the model table's data) is the whole array's entry.
+
+    Same member bytes as np.savez writes for the whole array, the same checksum, mappable;
+    parts that do not add up to its shape are refused, and nothing is left behind.
+    """
+    import zipfile
+
+    whole = np.arange(12.0).reshape(3, 4)
+    a, b = tmp_path / 'whole.npz', tmp_path / 'streamed.npz'
+    assert cache.save_arrays(a, meta=np.ones(2), data=whole, y_max=0.004)
+    parts = cache.Streamed(np.float64, (3, 4), (whole.reshape(-1)[i:i + 5] for i in (0, 5, 10)))
+    assert cache.save_arrays(b, meta=np.ones(2), data=parts, y_max=0.004)
+    with zipfile.ZipFile(a) as za, zipfile.ZipFile(b) as zb:
+        assert sorted(za.namelist()) == sorted(zb.namelist())
+        for name in za.namelist():
+            assert za.read(name) == zb.read(name), name
+    np.savez(tmp_path / 'np.npz', data=whole)
+    with zipfile.ZipFile(tmp_path / 'np.npz') as zn, zipfile.ZipFile(b) as zb:
+        assert zn.read('data.npy') == zb.read('data.npy')
+    for entry in (a, b):   # the checksums as the reader computes them (scalars too)
+        z = cache.load_arrays(entry, {'data': (3, 4), 'meta': (2,), 'y_max': ()},
+                              mapped=('data',))
+        np.testing.assert_array_equal(z['data'], whole)
+        assert float(z['y_max']) == 0.004
+    short = cache.Streamed(np.float64, (3, 4), [np.zeros(11)])
+    with pytest.raises(ValueError, match='bytes given'):
+        cache.save_arrays(tmp_path / 'short.npz', data=short)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['np.npz', 'streamed.npz',
+                                                          'whole.npz']
+
+
 def test_mismatched_entries_are_refused(tmp_path, caplog):
     path = tmp_path / 'entry.npz'
     cache.save_arrays(path, a=np.arange(10.0))
@@ -289,8 +321,9 @@ def test_damaged_model_table_is_rebuilt(fig09_cache, monkeypatch, caplog, how):
         _damage(path, how)
     # a rebuild derives the table (from the stored contact table: no geometry is returned)
     derived = []
-    real = model_table._table_data
-    monkeypatch.setattr(model_table, '_table_data', lambda tab: derived.append(1) or real(tab))
+    real = model_table._table_data_parts
+    monkeypatch.setattr(model_table, '_table_data_parts',
+                        lambda tab: derived.append(1) or real(tab))
     with caplog.at_level(logging.WARNING, logger='bogie_sim_ros.cache'):
         meta2, data2, _ = model_table.build_model_table(params)
     assert derived == [1], 'rebuilt'
@@ -323,6 +356,24 @@ def test_damaged_contact_table_is_rebuilt(tmp_path, caplog, how):
     assert tab2.build_time > 0.0 and np.array_equal(tab2.data, tab.data)
     assert len(caplog.records) == 1
     assert cg.ContactTable.cached(geometry, **grid).build_time == 0.0
+
+
+def test_model_table_data_made_by_parts_is_the_whole_tables(tmp_path):
+    """The model table's look-up data made a few fields at a time is the whole table's.
+
+    (hermite_table_data of the whole table at once: each field's slopes depend on that field
+    alone.) The parts are what build_model_table streams to the cache.
+    """
+    from bogie_sim_ros.physics import contact_geometry as cg
+    from bogie_sim_ros.physics import model_table
+
+    geometry = cg.make_geometry('conical', 'UIC60')
+    tab = cg.ContactTable.cached(geometry, y_max=0.004, n_y=9, yaw_max=0.01, n_yaw=3,
+                                 cache_dir=str(tmp_path))
+    parts = list(model_table._table_data_parts(tab))
+    assert len(parts) > 1
+    np.testing.assert_array_equal(np.concatenate(parts), tab.data)
+    np.testing.assert_array_equal(model_table._table_data(tab), tab.data)
 
 
 _RUN_SCRIPT = textwrap.dedent('''
@@ -379,7 +430,8 @@ def test_damaged_numba_cache_recompiles(tmp_path, target, how):
     pytest.importorskip('numba')
     (tmp_path / 'kern.py').write_text(_KERNEL)
     env = dict(os.environ, PYTHONPATH=f'{REPO}{os.pathsep}{tmp_path}',
-               BOGIE_SIM_NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
+               BOGIE_SIM_NUMBA_CACHE_DIR=str(tmp_path / 'numba'),
+               BOGIE_SIM_SHIPPED_KERNELS='0')   # this kernel's files alone in the folder
     env.pop('BOGIE_SIM_DISABLE_JIT', None)
     env.pop('NUMBA_DISABLE_JIT', None)
 
@@ -444,7 +496,8 @@ def test_numba_cache_serves_a_copy_of_the_package_elsewhere(package_copy, tmp_pa
     counts = []
     for copy in (package_copy, other):
         env = dict(os.environ, PYTHONPATH=str(copy.parent),
-                   BOGIE_SIM_NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
+                   BOGIE_SIM_NUMBA_CACHE_DIR=str(tmp_path / 'numba'),
+                   BOGIE_SIM_SHIPPED_KERNELS='0')   # the first copy compiles
         env.pop('BOGIE_SIM_DISABLE_JIT', None)
         env.pop('NUMBA_DISABLE_JIT', None)
         out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -455,7 +455,8 @@ def test_signal_during_a_first_start_ends_it_at_once(tmp_path, phase, sig):
             contact_geometry.make_geometry('conical', 'UIC60'), y_max=0.004, n_y=9,
             yaw_max=0.01, n_yaw=3, cache_dir=str(tmp_path / 'small'))
         numba_dir = Path(_jit.CACHE_DIR)
-    env = {'XDG_CACHE_HOME': str(root), 'BOGIE_SIM_NUMBA_CACHE_DIR': str(numba_dir)}
+    env = {'XDG_CACHE_HOME': str(root), 'BOGIE_SIM_NUMBA_CACHE_DIR': str(numba_dir),
+           'BOGIE_SIM_SHIPPED_KERNELS': '0'}   # a start that compiles (none shipped serve)
     domain = pick_domain_id()
     client = RosClient(domain)
     with NodeProcess(domain, env=env, ros_args=ros_args) as node:

@@ -1,8 +1,8 @@
 """First-start figures (``--cold``), each from truly empty caches, with what the console said.
 
 Each run gets its own empty ``XDG_CACHE_HOME`` (no contact or model table, no compiled kernels),
-as on a machine where the package was just installed; the tables shipped with the package are
-the only ones there are:
+as on a machine where the package was just installed; the tables and kernels shipped with the
+package are the only ones there are:
 
 * ``node_first_message_cold_s``: the node, launch to its first state message, on an empty
   cache (an install that skipped the preparation; target 30 s);
@@ -15,7 +15,10 @@ the only ones there are:
   (target 30 s);
 * ``first_use_added_s_<file>``: on that prepared cache, ``Simulation.from_params_file`` of a
   shipped parameter file of another profile set and a few steps, in a fresh process, minus the
-  same again (warm): what that file's first use adds (target 15 s).
+  same again (warm): what that file's first use adds (target 15 s);
+* ``install_prepare_compile_s``: the preparation on another empty cache with the shipped
+  kernels disabled (``BOGIE_SIM_SHIPPED_KERNELS=0``): the full compile, what a start costs
+  where they do not serve (edited sources, another numba, a CPU without x86-64-v3).
 
 For the node runs, ``<name>_longest_silence_s`` is the longest time the console stayed silent
 (between the launch, each line the process printed and the end), with the line before it in
@@ -32,6 +35,7 @@ import tempfile
 import threading
 import time
 
+from ..physics.shipped_kernels import DISABLE_ENV
 from .common import REPO, config_path, load_average
 from .ros_figures import _NodeClient, _stop_node, _vm_hwm_mb
 
@@ -105,13 +109,16 @@ def _wait_rusage(proc, timeout):
     return proc.returncode, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
-def _prepare(rep, cache, domain, params):
-    """Run the install's preparation step; ``install_prepare_s`` and its CPU and memory."""
-    rep.add('load_average_1min_before_install_prepare', load_average())
+def _prepare(rep, cache, domain, params, name='install_prepare', **env):
+    """Run the install's preparation step; ``<name>_s`` and its CPU and memory.
+
+    ``env``: more environment variables (the shipped kernels disabled, for instance).
+    """
+    rep.add(f'load_average_1min_before_{name}', load_average())
     t_launch = time.perf_counter()
     proc = subprocess.Popen(_node_command(params, '--prepare'), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=_env(cache, domain),
-                            cwd=str(REPO))
+                            stderr=subprocess.STDOUT, text=True,
+                            env=dict(_env(cache, domain), **env), cwd=str(REPO))
     console = _Console(proc, t_launch)
     status, cpu, rss = _wait_rusage(proc, 1800)
     t_end = time.perf_counter()
@@ -119,10 +126,11 @@ def _prepare(rep, cache, domain, params):
     if status != 0:
         raise RuntimeError(f'bogie_sim_node --prepare failed (status {status}):\n'
                            f'{console.text()[-2000:]}')
-    rep.add('install_prepare_s', t_end - t_launch, 's')
-    rep.add('install_prepare_cpu_s', cpu, 's')
-    rep.add('install_prepare_peak_rss_mb', rss, 'MB', target=('<=', 400.0))
-    _report_console(rep, 'install_prepare', console, t_end)
+    rep.add(f'{name}_s', t_end - t_launch, 's')
+    rep.add(f'{name}_cpu_s', cpu, 's')
+    rep.add(f'{name}_peak_rss_mb', rss, 'MB',
+            target=('<=', 400.0) if name == 'install_prepare' else None)
+    _report_console(rep, name, console, t_end)
     return t_end - t_launch
 
 
@@ -186,3 +194,7 @@ def bench_first_start(rep, params=()):
             # one parameter file of each profile set besides the default one
             for name in ('paper_fig11', 'four_axle_vehicle'):
                 _first_use(rep, cache, name)
+    with tempfile.TemporaryDirectory(prefix='bogie_bench_cache_') as cache:
+        # where the shipped kernels do not serve (edited sources, another numba, a CPU
+        # without x86-64-v3): the compile they spare
+        _prepare(rep, cache, domain, params, 'install_prepare_compile', **{DISABLE_ENV: '0'})

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from ..physics.shipped_kernels import DISABLE_ENV
 from .common import REPO, config_path, percentile
 
 __all__ = ['bench_cold_startup', 'bench_contact', 'bench_rtf', 'bench_startup', 'bench_steps']
@@ -39,7 +40,7 @@ def bench_cold_startup(rep):
             'sim.step(); sim.advance(10 * sim.dt)\n'
             'print(time.perf_counter() - t0)\n')
     with tempfile.TemporaryDirectory(prefix='bogie_bench_numba_') as d:
-        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        env = dict(os.environ, NUMBA_CACHE_DIR=d, **{DISABLE_ENV: '0'})   # not the shipped
         res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                              text=True, check=False, cwd=str(REPO))
     if res.returncode == 0:

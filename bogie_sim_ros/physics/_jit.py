@@ -12,9 +12,10 @@ import os
 import pickle
 import uuid
 
+from . import shipped_kernels
 from .cache import cache_root, report_damaged, tree_digest, writing
 
-__all__ = ['CACHE_DIR', 'JIT_ENABLED', 'njit']
+__all__ = ['CACHE_DIR', 'CPU_NAME', 'JIT_ENABLED', 'SOURCE_DIGEST', 'njit']
 
 
 def _cache_dir() -> str:
@@ -28,11 +29,12 @@ def _cache_dir() -> str:
     ``NUMBA_CACHE_DIR``, if set, is where that folder goes (the keyed sub-folder is kept: a
     flat folder would reuse stale kernels after an edit).
     """
-    here = os.path.dirname(os.path.abspath(__file__))
     base = os.environ.get('NUMBA_CACHE_DIR') or os.path.join(cache_root(), 'numba')
-    return os.path.join(base, tree_digest(here)[:16])
+    return os.path.join(base, SOURCE_DIGEST)
 
 
+#: The first 16 hex digits of the digest of the numeric core's sources (cache.tree_digest).
+SOURCE_DIGEST = tree_digest(os.path.dirname(os.path.abspath(__file__)))[:16]
 CACHE_DIR = os.environ.get('BOGIE_SIM_NUMBA_CACHE_DIR') or _cache_dir()
 
 
@@ -49,6 +51,13 @@ try:  # numba is an install requirement, but the core must still work without it
     _numba.config.CACHE_DIR = CACHE_DIR
 except ImportError:  # pragma: no cover - exercised only where numba is missing
     _numba = None
+
+#: The CPU the kernels are compiled for: x86-64-v3 where the host has it, so that the shipped
+#: kernels serve it (shipped_kernels.py); else None, numba's default (the host's own CPU).
+#: numba reads its target when the first kernel is compiled or loaded, after this import.
+CPU_NAME = shipped_kernels.portable_cpu_name() if _numba is not None else None
+if CPU_NAME is not None:
+    _numba.config.CPU_NAME, _numba.config.CPU_FEATURES = CPU_NAME, ''
 
 
 if _numba is not None:
@@ -170,6 +179,14 @@ if _numba is not None:
             return None   # compiled afresh; save_overload then overwrites the entry
 
 JIT_ENABLED = _numba is not None and _jit_wanted()
+
+if (JIT_ENABLED and CPU_NAME is not None
+        and os.environ.get(shipped_kernels.DISABLE_ENV, '1') not in ('0', '')):
+    # before the first kernel looks into the cache: the shipped kernels it lacks
+    shipped_kernels.merge_shipped(
+        os.path.join(shipped_kernels.SHIPPED_DIR, shipped_kernels.bundle_name(
+            SOURCE_DIGEST, _numba.__version__, CPU_NAME)),
+        CACHE_DIR)
 
 _cache_refused = []   # the reason the cache folder is unusable, once known
 

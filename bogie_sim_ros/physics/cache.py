@@ -45,6 +45,7 @@ import numpy as np
 
 __all__ = [
     'FORMAT_VERSION',
+    'Streamed',
     'cache_root',
     'discard_partial_writes',
     'load_arrays',
@@ -223,37 +224,72 @@ def _checksum_update(h, name: str, dtype: np.dtype, shape: tuple, chunks: Iterab
         h.update(chunk)
 
 
-def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
-    h = hashlib.sha256()
-    for name in sorted(arrays):
-        a = np.ascontiguousarray(arrays[name])
-        # the array's own buffer (no tobytes() copy: a model table is ~85 MB)
-        _checksum_update(h, name, a.dtype, a.shape, [a.reshape(-1).view(np.uint8)])
-    return h.hexdigest()
+class Streamed:
+    """An array that :func:`save_arrays` writes part by part, never whole in memory.
+
+    ``parts`` yields arrays whose elements, in C order one after the other, are the array's
+    (``dtype``, ``shape``); each part is made when it is written.
+    """
+
+    def __init__(self, dtype, shape, parts: Iterable[np.ndarray]):
+        self.dtype, self.shape, self.parts = np.dtype(dtype), tuple(int(n) for n in shape), parts
 
 
-def save_arrays(path: str | os.PathLike, **arrays: np.ndarray) -> bool:
+def _write_member(zf: zipfile.ZipFile, name: str, a: Streamed, h) -> None:
+    """Write ``a`` as the stored member ``name.npy`` (as np.savez does); hash it into ``h``.
+
+    The member is what ``np.lib.format.write_array`` writes for the whole array: the header of
+    its dtype and shape, then its bytes.
+    """
+    expected = math.prod(a.shape) * a.dtype.itemsize
+    # as the reader hashes it (_read_entry: np.ascontiguousarray makes a 0-d array 1-d), its
+    # bytes below as they are written
+    _checksum_update(h, name, a.dtype, a.shape or (1,), ())
+    with zf.open(f'{name}.npy', 'w', force_zip64=True) as fid:
+        np.lib.format.write_array_header_1_0(
+            fid, {'descr': np.lib.format.dtype_to_descr(a.dtype), 'fortran_order': False,
+                  'shape': a.shape})
+        written = 0
+        for part in a.parts:
+            raw = np.ascontiguousarray(part, dtype=a.dtype).reshape(-1).view(np.uint8)
+            h.update(raw)
+            fid.write(raw.data)
+            written += raw.size
+    if written != expected:
+        raise ValueError(f'cache entry array {name!r}: {written} bytes given, {expected} '
+                         f'for its shape {a.shape}')
+
+
+def save_arrays(path: str | os.PathLike, **arrays: np.ndarray | Streamed) -> bool:
     """Write ``arrays`` to the npz ``path`` with the format version and their checksum.
 
-    Uncompressed (``np.savez``: every array is a stored ``.npy`` member, which
-    :func:`load_arrays` can memory-map). Atomic (a temporary file renamed into place): a
-    concurrent reader sees the old entry or the new one, never half of one, and a process that
-    has mapped the old entry keeps reading the old file (the rename never writes into it).
-    Returns False if the folder is not writable (a read-only cache only makes the next start
-    slower).
+    Uncompressed (as ``np.savez``: every array is a stored ``.npy`` member, which
+    :func:`load_arrays` can memory-map); a :class:`Streamed` array is written a part at a
+    time. Atomic (a temporary file renamed into place): a concurrent reader sees the old entry
+    or the new one, never half of one, and a process that has mapped the old entry keeps
+    reading the old file (the rename never writes into it). Returns False if the folder is
+    not writable (a read-only cache only makes the next start slower).
     """
     path = os.fspath(path)
-    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    arrays = {k: v if isinstance(v, Streamed) else Streamed(np.asarray(v).dtype,
+                                                            np.shape(v), [np.asarray(v)])
+              for k, v in arrays.items()}
     for name, a in arrays.items():
         if a.dtype.hasobject:
-            # np.savez would pickle it and load_arrays (no pickles) would refuse it every time
+            # np.lib.format would pickle it and load_arrays (no pickles) would refuse it
             raise TypeError(f'cache entry array {name!r} has dtype object (None or mixed?)')
     tmp = f'{path}.{os.getpid()}.tmp.npz'
     try:
         os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
         with writing(tmp):
-            np.savez(tmp, _format=np.int64(FORMAT_VERSION),
-                     _checksum=np.array(_checksum(arrays)), **arrays)
+            h = hashlib.sha256()
+            with zipfile.ZipFile(tmp, 'w', zipfile.ZIP_STORED, allowZip64=True) as zf:
+                for name in sorted(arrays):   # the order of the checksum (_checksum)
+                    _write_member(zf, name, arrays[name], h)
+                for name, value in (('_format', np.int64(FORMAT_VERSION)),
+                                    ('_checksum', np.array(h.hexdigest()))):
+                    with zf.open(f'{name}.npy', 'w', force_zip64=True) as fid:
+                        np.lib.format.write_array(fid, np.asarray(value), allow_pickle=False)
             # on disk before the rename: a crash leaves the old entry or the whole new one,
             # and clean pages can be dropped from the page cache by a reader that maps it
             with open(tmp, 'rb') as written:

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import contact_geometry as cg
 from . import progress
-from .cache import cache_root, load_arrays, save_arrays, source_digest
+from .cache import Streamed, cache_root, load_arrays, save_arrays, source_digest
 from .constants import (
     TABLE_N_Y,
     TABLE_N_YAW,
@@ -330,38 +330,53 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
                           jump_y=gtab.jump_y, jump_yaw=jump_yaw, nodes_dy=nodes_dy,
                           flange_fields=FLANGE_FIELDS, yaw_fine=gtab.yaw_fine,
                           n_outer=gtab.n_outer)
+    # the geometry's node values and the differences are done with: freed before the look-up
+    # data (the largest array of a first start) is made
+    del gtab, gd, known, mech_dy, nodes, nodes_dy
     meta = tab.meta
-    data = _table_data(tab)
-    progress.report(doing, 1.0)
-    # read-only cache: only start-up is slower
-    if save_arrays(path, meta=meta, data=data):
-        # the mapped array of every later start: the built one is freed, and a build's first
-        # run has the resident set of a warm start
+    # the look-up data, the largest array of a first start, goes to the cache a few fields at a
+    # time, never whole in memory; the run maps it from there, as every later start does
+    streamed = Streamed(np.float64, (_table_data_size(tab),), _table_data_parts(tab))
+    if save_arrays(path, meta=meta, data=streamed):
         entry = _load_entry(path, n_y, n_yaw)
         if entry is not None:
+            progress.report(doing, 1.0)
             return entry['meta'], entry['data'], geometry
+    data = _table_data(tab)   # a read-only cache: made in memory (only start-up is slower)
+    progress.report(doing, 1.0)
     return meta, data, geometry
 
 
-#: Fields of the model table made into look-up data at a time (_table_data).
-_FIELDS_AT_ONCE = 6
+#: Fields of the model table made into look-up data at a time (_table_data): the temporaries
+#: of each field come on top of the whole table's data.
+_FIELDS_AT_ONCE = 2
+
+
+def _table_data_size(tab):
+    return tab.nodes.shape[0] * tab.n_y * tab.n_yaw * cg._N_NODE
+
+
+def _table_data_parts(tab):
+    """Yield ``tab.data`` (contact_geometry.hermite_table_data) a few fields at a time.
+
+    The slopes of a field depend on that field alone, so the parts put together are the
+    whole table's data; the temporaries of the whole table at once (about twenty arrays of
+    its node values) would double the resident set of a first start.
+    """
+    n = tab.nodes.shape[0]
+    for f in range(0, n, _FIELDS_AT_ONCE):
+        part = slice(f, min(f + _FIELDS_AT_ONCE, n))
+        yield cg.hermite_table_data(tab.nodes[part], tab.dy, tab.dyaw, tab.jump_y,
+                                    tab.jump_yaw, tab.nodes_dy[part], tab.flange_fields[part])
 
 
 def _table_data(tab):
-    """``tab.data`` (contact_geometry.hermite_table_data), made a few fields at a time.
-
-    The slopes of a field depend on that field alone, so the result is the same; the
-    temporaries of the whole table at once (about twenty arrays of its node values) would
-    double the resident set of a first start.
-    """
-    per_field = tab.n_y * tab.n_yaw * cg._N_NODE
-    n = tab.nodes.shape[0]
-    data = np.empty(n * per_field)
-    for f in range(0, n, _FIELDS_AT_ONCE):
-        part = slice(f, min(f + _FIELDS_AT_ONCE, n))
-        data[part.start * per_field:part.stop * per_field] = cg.hermite_table_data(
-            tab.nodes[part], tab.dy, tab.dyaw, tab.jump_y, tab.jump_yaw, tab.nodes_dy[part],
-            tab.flange_fields[part])
+    """``tab.data`` in memory, made from :func:`_table_data_parts`."""
+    data = np.empty(_table_data_size(tab))
+    at = 0
+    for part in _table_data_parts(tab):
+        data[at:at + part.size] = part
+        at += part.size
     return data
 
 
