@@ -300,20 +300,27 @@ def test_campaign_over_ros_resets_between_runs_and_counts_refused_commands(tmp_p
     assert [r['conditions'] for r in runs] == [r['conditions'] for r in local['runs']]
     assert len({r['bag'] for r in runs}) == 2
     assert doc['summary']['completed'] == 2 and doc['summary']['complete']
-    # each stop from the initial speed again (the reset between them) on its drawn rail: the
-    # demand is below both rails' adhesion, no WSP acts, the stops are those in-process.
-    # 2 %, as the full stop above: the loop's latency at the brake application (a few
-    # publish periods, 5 cm each at 5 m/s) is under 1 % of these 20 m; a stop from the wrong
-    # speed or on the other rail differs by far more
+    # each stop from the initial speed again (the reset between them): the speed at its
+    # demand, 0.5 % (the state's own speed, exact but for the start's few settling steps);
+    # after no reset it would be about 0
     scenario = load_scenario(LOW, {'wsp_test.initial_speed': 5.0})
     for r, ref in zip(runs, local['runs'], strict=True):
-        assert abs(r['stopping_distance'] - ref['stopping_distance']) <= \
-            0.02 * ref['stopping_distance']
+        got = read_trace(Path(r['bag']), scenario)
+        assert got['v0'] == pytest.approx(5.0, rel=0.005)
+        # The stop itself: on these rails a stop without WSP (the local one) slides only in
+        # its last half second (the creepage over a speed near zero), where the WSP dumps. A
+        # WSP only lengthens a stop; over ROS it acts a few publish periods later than in
+        # process, and how much deeper the slide runs then depends on the machine's load
+        # (measured beside a CPU-bound process: 1.6 % and 8.3 % longer; in process 0.5 %).
+        # Up to 15 %: a stop from an 8 % higher speed (distance ~ v^2: 17 % longer) or none
+        # at all (no reset) is outside.
+        assert 0.98 * ref['stopping_distance'] <= r['stopping_distance'] \
+            <= 1.15 * ref['stopping_distance'], (r['stopping_distance'], ref['stopping_distance'])
         # the stop starts at the state the runner answered with the demand (that of
         # brake.time, or a later one when the loop lags), never before: the bag is in the
         # order things were published (bogie_sim_record logs send times), not the order a
         # lagging recorder received them in. 0.1 s: ten publish periods of loop latency
-        at = read_trace(Path(r['bag']), scenario)['demand_run_time']
+        at = got['demand_run_time']
         brake_time = scenario.block['brake.time']
         assert brake_time - 1e-9 <= at <= brake_time + 0.1, (at, brake_time)
     assert runs[-1]['refused_commands'].get('brake_pressure_demand', 0) > 0

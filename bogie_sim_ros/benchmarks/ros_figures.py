@@ -323,20 +323,33 @@ _READY_LINE = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[[^]]*\]: (simulation ready 
                          r'\(\d+ wheelset\(s\)\) at )')
 
 
+_PUBLISHED_LINE = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[[^]]*\]: running: first state '
+                             r'published')
+
+
 def _report_ready_to_first_message(rep, log_path, first_ns: int) -> None:
-    """``node_ready_to_first_message_s``: the node's "ready" log line to its first message.
+    """``node_ready_to_first_message_s``: the node's "ready" line to its "first state published".
 
     What the node does between its construction and its first message (the namesake check,
-    the first publish); the first message's DDS receive stamp and the log line's stamp are
-    both system clock.
+    the first publish), both lines stamped by rcutils (system clock). The observer's first
+    receive (its DDS receive stamp) goes to the details: it also holds the observer's own
+    discovery of the node, which is not the node's doing.
     """
-    with open(log_path, encoding='utf-8', errors='replace') as f:
-        match = _READY_LINE.search(f.read())
-    if match is None:
-        rep.detail('node_ready_to_first_message_s', 'no ready line in the node log')
+    deadline = time.monotonic() + 10.0
+    while True:   # the line may still be on its way from the node's process to the file
+        with open(log_path, encoding='utf-8', errors='replace') as f:
+            text = f.read()
+        ready, published = _READY_LINE.search(text), _PUBLISHED_LINE.search(text)
+        if (ready and published) or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    if ready is None or published is None:
+        rep.detail('node_ready_to_first_message_s', 'no ready or first-state line in the log')
         return
-    rep.add('node_ready_to_first_message_s', first_ns * 1e-9 - float(match.group(1)), 's',
+    t_ready = float(ready.group(1))
+    rep.add('node_ready_to_first_message_s', float(published.group(1)) - t_ready, 's',
             target=('<=', 1.0))
+    rep.detail('observer_first_message_after_ready_s', first_ns * 1e-9 - t_ready)
 
 
 def bench_node(rep, duration=30.0, prefix=(), loaded=False, flood=False, params=(),
