@@ -307,13 +307,14 @@ def test_campaign_over_ros_resets_between_runs_and_counts_refused_commands(tmp_p
     for r, ref in zip(runs, local['runs'], strict=True):
         got = read_trace(Path(r['bag']), scenario)
         assert got['v0'] == pytest.approx(5.0, rel=0.005)
-        # The stop itself: on these rails a stop without WSP (the local one) slides only in
-        # its last half second (the creepage over a speed near zero), where the WSP dumps. A
-        # WSP only lengthens a stop; over ROS it acts a few publish periods later than in
-        # process, and how much deeper the slide runs then depends on the machine's load
-        # (measured beside a CPU-bound process: 1.6 % and 8.3 % longer; in process 0.5 %).
-        # Up to 15 %: a stop from an 8 % higher speed (distance ~ v^2: 17 % longer) or none
-        # at all (no reset) is outside.
+        # The stop itself, against the local one without WSP: the example controller over
+        # ROS only lengthens it. On these rails the last half second slides (the creepage
+        # over a speed near zero), where it dumps; and it is not reset between the runs, as
+        # an in-process campaign's controller is: after the node's reset it has held valves
+        # up to half a second into the next stop (the sensors' jump from standstill to
+        # 5 m/s). Measured beside a CPU-bound process: 1.6 % and 8.3 % longer (in process,
+        # the builtin law: 0.5 %). Up to 15 %: a stop from an 8 % higher speed (distance
+        # ~ v^2: 17 % longer) or from none (no reset) is outside.
         assert 0.98 * ref['stopping_distance'] <= r['stopping_distance'] \
             <= 1.15 * ref['stopping_distance'], (r['stopping_distance'], ref['stopping_distance'])
         # the stop starts at the state the runner answered with the demand (that of
