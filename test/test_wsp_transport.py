@@ -20,11 +20,12 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from ros_harness import REPO, NodeProcess, pick_domain_id, ros_env
 
 from bogie_sim_ros.wsp import load_scenario, run_wsp_test
-from bogie_sim_ros.wsp.bag import read_trace
+from bogie_sim_ros.wsp.bag import _read, read_trace
 
 LOW = str(REPO / 'config' / 'wsp_low_adhesion.yaml')
 SHORT = ['--set', 'wsp_test.initial_speed=5.0']   # a stop of about 7 s (dry rail up to 20 m)
@@ -208,6 +209,51 @@ def test_controller_that_stops_answering_fails_the_run_and_keeps_the_bag(tmp_pat
     assert 'Traceback' not in text
 
 
+def test_free_rolling_restarts_while_the_controller_holds_at_brake_time(tmp_path):
+    """HoldingWsp holds every valve for its first 1.2 s: the stop waits, then is the scenario's.
+
+    At brake.time (0.5 s) its valves are still held: the runner resets the node again (at
+    the speed it rolls at) until they are released at brake.time, twice here. The stop then
+    starts where and when the scenario says and is the one without WSP (it energises nothing
+    after): 2 %, as the full stop (the loop's latency at the application). The demand at the
+    state of brake.time, or 0.1 s later (ten publish periods of loop latency).
+    """
+    domain = pick_domain_id()
+    with _controller(domain, '/hold', law='wsp_test_controllers:HoldingWsp'), \
+            open(tmp_path / 'runner.log', 'wb') as log:
+        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/hold', '--json',
+                                  str(tmp_path / 'r.json')], log)
+        status = _wait(runner)
+    text = (tmp_path / 'runner.log').read_text()
+    assert status == 0, text
+    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    scenario = load_scenario(LOW, {'wsp_test.initial_speed': 5.0})
+    got = read_trace(Path(run['bag']), scenario)
+    brake_time = scenario.block['brake.time']
+    assert brake_time - 1e-9 <= got['demand_run_time'] <= brake_time + 0.1, got
+    assert got['v0'] == pytest.approx(5.0, rel=0.005)
+    x = np.array([m.pose.pose.position.x for _, m in _read(Path(run['bag']))[
+        '/hold/wheelset_0/odom']])
+    assert np.count_nonzero(np.diff(x) < 0.0) >= 2, 'the free rolling restarted'
+    local = run_wsp_test(scenario, controller='none', progress=False)['runs'][0]
+    assert abs(run['stopping_distance'] - local['stopping_distance']) <= \
+        0.02 * local['stopping_distance'], (run['stopping_distance'], local['stopping_distance'])
+
+
+def test_controller_that_never_releases_fails_the_run_naming_the_valves(tmp_path):
+    domain = pick_domain_id()
+    with _controller(domain, '/keep', law='wsp_test_controllers:NeverReleasingWsp'), \
+            open(tmp_path / 'runner.log', 'wb') as log:
+        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/keep', '--json',
+                                  str(tmp_path / 'r.json')], log)
+        status = _wait(runner)
+    text = (tmp_path / 'runner.log').read_text()
+    assert status == 1, text
+    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    assert run['failed'] and 'active through 10 s of free rolling' in run['error'], run
+    assert '/wheelset_0/hold_valve' in run['error'] and 'Traceback' not in text
+
+
 def _node_pids(domain):
     """Pids of simulator nodes started with ROS_DOMAIN_ID ``domain`` (Linux /proc)."""
     pids = []
@@ -309,21 +355,37 @@ def test_campaign_over_ros_resets_between_runs_and_counts_refused_commands(tmp_p
         assert got['v0'] == pytest.approx(5.0, rel=0.005)
         # The stop itself, against the local one without WSP: the example controller over
         # ROS only lengthens it. On these rails the last half second slides (the creepage
-        # over a speed near zero), where it dumps; and it is not reset between the runs, as
-        # an in-process campaign's controller is: after the node's reset it has held valves
-        # up to half a second into the next stop (the sensors' jump from standstill to
-        # 5 m/s). Measured beside a CPU-bound process: 1.6 % and 8.3 % longer (in process,
-        # the builtin law: 0.5 %). Up to 15 %: a stop from an 8 % higher speed (distance
-        # ~ v^2: 17 % longer) or from none (no reset) is outside.
+        # over a speed near zero), where it dumps, a few publish periods later than in
+        # process. Measured beside a CPU-bound process, before the demand waited for the
+        # valves (below): 1.6 % and 8.3 % longer (in process, the builtin law: 0.5 %). Up
+        # to 15 %: a stop from an 8 % higher speed (distance ~ v^2: 17 % longer) or from
+        # none (no reset) is outside.
         assert 0.98 * ref['stopping_distance'] <= r['stopping_distance'] \
             <= 1.15 * ref['stopping_distance'], (r['stopping_distance'], ref['stopping_distance'])
-        # the stop starts at the state the runner answered with the demand (that of
-        # brake.time, or a later one when the loop lags), never before: the bag is in the
-        # order things were published (bogie_sim_record logs send times), not the order a
-        # lagging recorder received them in. 0.1 s: ten publish periods of loop latency
+        # The stop starts at the state the runner answered with the demand, never before:
+        # the bag is in the order things were published (bogie_sim_record logs send times),
+        # not the order a lagging recorder received them in. That state is brake.time's,
+        # or a later one when the loop lags (0.1 s: ten publish periods), or, after the
+        # reset, when the controller releases the valves it held through it (the sensors
+        # jump from the last stop's standstill to 5 m/s): then within 0.1 s of its release,
+        # and no valve is active at the demand.
         at = got['demand_run_time']
         brake_time = scenario.block['brake.time']
-        assert brake_time - 1e-9 <= at <= brake_time + 0.1, (at, brake_time)
+        assert brake_time - 1e-9 <= at, (at, brake_time)
+        topics = _read(Path(r['bag']))
+        demand_log = min(t for t, m in topics['/camp/wheelset_1/brake_pressure_demand']
+                         if m.data > 0.0)
+        before = {}   # each valve's latest command before the demand: (log time, value)
+        for name, entries in topics.items():
+            if name.endswith('_valve'):
+                sent = [(t, m.data) for t, m in entries if t < demand_log]
+                if sent:
+                    before[name] = max(sent)
+        assert not [n for n, (_, on) in before.items() if on], before
+        if at > brake_time + 0.1:   # it waited for the controller: right after its release
+            last_on = max(t for name, entries in topics.items() if name.endswith('_valve')
+                          for t, m in entries if m.data and t < demand_log)
+            assert (demand_log - last_on) * 1e-9 <= 0.1, (at, demand_log, last_on)
     assert runs[-1]['refused_commands'].get('brake_pressure_demand', 0) > 0
 
 

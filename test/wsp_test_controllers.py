@@ -71,3 +71,30 @@ class HangAfterWsp(WspController):
             open(os.path.join(self.folder, f'hang{self.ticket}'), 'w').close()
             threading.Event().wait()   # until the process ends
         return np.zeros((self.num_axles, 2), dtype=bool)
+
+
+class HoldingWsp(WspController):
+    """Holds every axle's valve from its start until ``RELEASE`` s of its time, then none.
+
+    What the example controller did after a node's reset in a campaign over ROS (it saw its
+    sensors jump from standstill back to the initial speed): a controller still holding at
+    brake.time. ``RELEASE`` = inf: it never lets go.
+    """
+
+    RELEASE = 1.2
+
+    def reset(self, num_axles, wheel_radius):
+        """Keep the number of axles (the wheel radius is not needed)."""
+        self.num_axles = num_axles
+
+    def step(self, time, sensor_angular_velocity):
+        """Energise every hold valve until RELEASE s, then no valve."""
+        out = np.zeros((self.num_axles, 2), dtype=bool)
+        out[:, 0] = time < self.RELEASE
+        return out
+
+
+class NeverReleasingWsp(HoldingWsp):
+    """Holds every axle's valve for ever."""
+
+    RELEASE = float('inf')

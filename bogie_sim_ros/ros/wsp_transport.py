@@ -10,7 +10,9 @@ a bridge) and talks to the simulator over the plant topics. The runner:
    timeout is :class:`ControllerAbsentError` (one line, exit status 2);
 3. per run: sets the run's drawn conditions through the node's parameters, resets it and lets
    it roll freely; from ``brake.time`` (simulation time since the reset) it publishes the
-   brake demand on every axle each publish period, as a driver's brake valve would; it ends
+   brake demand on every axle each publish period, as a driver's brake valve would (a
+   controller with a valve still active then gets the free rolling again, after another
+   reset: :data:`CONTROLLER_SETTLE`); it ends
    the stop below ``stop.speed`` by pausing the node. Everything the grading reads is recorded
    as it arrives into one MCAP bag per run, and the figures are computed from that bag
    (:func:`bogie_sim_ros.wsp.bag.grade_bag`), so ``--grade`` on it gives the same figures.
@@ -49,6 +51,12 @@ __all__ = ['CONTROLLER_SILENCE', 'ControllerAbsentError', 'RosProcedure', 'Simul
 CONTROLLER_SILENCE = 0.5
 #: s of wall time without a state from the running node: it is stuck.
 STATE_SILENCE = 5.0
+#: s of simulated free rolling (over the restarts) through which the controller may keep a
+#: valve active after the node's reset: the stop begins with all valves released, so
+#: the free rolling is restarted, by another reset, until they are (the controller is not
+#: reset with the node: it sees the sensors jump from the last stop's standstill back to the
+#: initial speed); a controller still holding then fails the run.
+CONTROLLER_SETTLE = 10.0
 #: s the node may take to come up: a first start builds its tables and compiles its kernels
 #: (minutes on a busy machine).
 NODE_START_TIMEOUT = 600.0
@@ -250,10 +258,12 @@ class RosProcedure:
         self.diagnostics_stamps = []
         # What the procedure itself follows (the bag is written by the recorder's process:
         # one process could not take all the topics of a four-axle vehicle at 100 Hz): the
-        # states' stamps, the speeds, one valve of the controller, the node's diagnostics.
-        follow = {f'{self.ns}/joint_states': JointState, '/diagnostics': DiagnosticArray,
-                  f'{self.ns}/wheelset_0/hold_valve': Bool}
+        # states' stamps, the speeds, the controller's valves, the node's diagnostics.
+        follow = {f'{self.ns}/joint_states': JointState, '/diagnostics': DiagnosticArray}
+        follow.update({f'{self.ns}/wheelset_{i}/{valve}': Bool
+                       for i in range(nw) for valve in ('hold_valve', 'dump_valve')})
         follow.update({f'{self.ns}/wheelset_{i}/speed': Float64 for i in range(nw)})
+        self.valves = {}            # valve topic (relative) -> its latest command, as latched
         for topic, msg_type in follow.items():
             self.node.create_subscription(
                 msg_type, topic, self._make_callback(topic),
@@ -296,7 +306,12 @@ class RosProcedure:
                     self.diagnostics_stamps.append(st.sec * 1_000_000_000 + st.nanosec)
             else:
                 self.last_valve_wall = time.monotonic()
+                self.valves[suffix] = bool(msg.data)
         return callback
+
+    def active_valves(self) -> list:
+        """Return the valve topics whose latest command is active (none received: released)."""
+        return sorted(name for name, on in self.valves.items() if on)
 
     def spin(self, seconds: float = 0.005) -> None:
         """Handle what arrived (up to ``seconds``); KeyboardInterrupt once stopped."""
@@ -431,6 +446,20 @@ def _wait_end_of_period(ros: RosProcedure) -> None:
     ros.wait(lambda: any(s >= final for s in ros.diagnostics_stamps), 2.0)
 
 
+def _reset_and_resume(ros: RosProcedure) -> int:
+    """Reset the (paused) node, resume it; return the stamp (ns) of its state after the reset.
+
+    The node's stamps go on increasing through a reset (its position jumps back).
+    """
+    before = ros.last_stamp if ros.last_stamp is not None else -1
+    ros._call(ros._reset, Trigger.Request(), 'reset')
+    if not ros.wait(lambda: ros.last_stamp is not None and ros.last_stamp > before, 5.0):
+        raise SimulatorLostError('the simulator node published no state after its reset')
+    t_start, ros.speeds = ros.last_stamp, [None] * ros.nw
+    ros.pause(False)
+    return t_start
+
+
 def drive_stop(ros: RosProcedure, sim: SimulatorProcess, bag_path: Path,
                overrides: dict) -> str | None:
     """Run one stop over ROS, recorded into a new bag at ``bag_path``.
@@ -441,19 +470,16 @@ def drive_stop(ros: RosProcedure, sim: SimulatorProcess, bag_path: Path,
     """
     block = ros.block
     ros.set_conditions(overrides)
-    before = ros.last_stamp if ros.last_stamp is not None else -1
     ros.open_bag(bag_path)
     _scheduling(realtime=True)
     try:
-        ros._call(ros._reset, Trigger.Request(), 'reset')
-        if not ros.wait(lambda: ros.last_stamp is not None and ros.last_stamp > before, 5.0):
-            raise SimulatorLostError('the simulator node published no state after its reset')
-        t_start, ros.speeds = ros.last_stamp, [None] * ros.nw
-        ros.pause(False)
+        t_start = _reset_and_resume(ros)
         resumed = time.monotonic()
         ros.last_valve_wall = None
         demand_stamp = None
         brake_time, ramp = block['brake.time'], block['brake.ramp_time']
+        t_demand = None   # s since the (last) reset of the first demand: brake.time
+        settling = 0.0    # s of free rolling of the restarted ones
         while True:
             ros.spin(0.005)
             now = time.monotonic()
@@ -463,20 +489,39 @@ def drive_stop(ros: RosProcedure, sim: SimulatorProcess, bag_path: Path,
                 raise SimulatorLostError(f'the simulator node stopped publishing its state '
                                          f'(none for {STATE_SILENCE:g} s)')
             t = (ros.last_stamp - t_start) * 1e-9
-            if t >= brake_time - 1e-6 and ros.last_stamp != demand_stamp:
-                # the demand at every state from brake.time on, as a brake valve holds it
+            if t_demand is None and t >= brake_time - 1e-6:
+                # the stop begins with every valve released, as in process (a fresh
+                # controller for every run). A controller that holds on through the reset is
+                # given the free rolling again: the node is reset once more (at the speed it
+                # rolls at, so the sensors do not jump this time), and the stop starts where
+                # and when the scenario says
+                active = ros.active_valves()
+                if not active:
+                    t_demand = t
+                elif settling + t > CONTROLLER_SETTLE:
+                    reason = (f'the controller kept {", ".join(active)} active through '
+                              f'{CONTROLLER_SETTLE:g} s of free rolling: no demand given')
+                    break
+                else:
+                    settling += t
+                    ros.pause(True)
+                    t_start = _reset_and_resume(ros)
+                    resumed = time.monotonic()
+                    continue
+            if t_demand is not None and ros.last_stamp != demand_stamp:
+                # the demand at every state from then on, as a brake valve holds it
                 demand_stamp = ros.last_stamp
-                share = 1.0 if ramp <= 0.0 else min(1.0, (t - brake_time) / ramp)
+                share = 1.0 if ramp <= 0.0 else min(1.0, (t - t_demand) / ramp)
                 ros.publish_demand(share)
             if now - (ros.last_valve_wall or resumed) > CONTROLLER_SILENCE:
-                when = (f'{t - brake_time:.2f} s after the demand' if demand_stamp is not None
+                when = (f'{t - t_demand:.2f} s after the demand' if t_demand is not None
                         else f'{t:.2f} s into the free rolling')
                 reason = (f'the controller stopped answering: no valve command for '
                           f'{CONTROLLER_SILENCE:g} s ({when})')
                 break
-            if demand_stamp is not None and None not in ros.speeds and (
+            if t_demand is not None and None not in ros.speeds and (
                     sum(ros.speeds) / ros.nw <= block['stop.speed']
-                    or t - brake_time > block['stop.max_time']):
+                    or t - t_demand > block['stop.max_time']):
                 reason = None
                 break
         ros.pause(True)
