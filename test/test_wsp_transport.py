@@ -193,20 +193,25 @@ def test_no_controller_is_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / 'r.json').exists()
 
 
-def test_controller_that_stops_answering_fails_the_run_and_keeps_the_bag(tmp_path):
-    """RaisingWsp raises from 1 s of its time on: the example node then sends no valves."""
+def _one_run_with_law(tmp_path, ns, law, expected_status):
+    """Run the short stop over ROS with the example node stepping ``law``; return the run."""
     domain = pick_domain_id()
-    with _controller(domain, '/mute', law='wsp_test_controllers:RaisingWsp'), \
+    with _controller(domain, ns, law=f'wsp_test_controllers:{law}'), \
             open(tmp_path / 'runner.log', 'wb') as log:
-        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/mute', '--json',
+        runner = _runner(domain, [LOW, *SHORT, '--namespace', ns, '--json',
                                   str(tmp_path / 'r.json')], log)
         status = _wait(runner)
     text = (tmp_path / 'runner.log').read_text()
-    assert status == 1, text
-    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    assert status == expected_status, text
+    assert 'Traceback' not in text
+    return json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+
+
+def test_controller_that_stops_answering_fails_the_run_and_keeps_the_bag(tmp_path):
+    """RaisingWsp raises from 1 s of its time on: the example node then sends no valves."""
+    run = _one_run_with_law(tmp_path, '/mute', 'RaisingWsp', 1)
     assert run['failed'] and 'the controller stopped answering' in run['error'], run['error']
     assert run['transport'] == 'ros' and _read_bag_messages(run['bag']) > 0
-    assert 'Traceback' not in text
 
 
 def test_free_rolling_restarts_while_the_controller_holds_at_brake_time(tmp_path):
@@ -218,15 +223,7 @@ def test_free_rolling_restarts_while_the_controller_holds_at_brake_time(tmp_path
     after): 2 %, as the full stop (the loop's latency at the application). The demand at the
     state of brake.time, or 0.1 s later (ten publish periods of loop latency).
     """
-    domain = pick_domain_id()
-    with _controller(domain, '/hold', law='wsp_test_controllers:HoldingWsp'), \
-            open(tmp_path / 'runner.log', 'wb') as log:
-        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/hold', '--json',
-                                  str(tmp_path / 'r.json')], log)
-        status = _wait(runner)
-    text = (tmp_path / 'runner.log').read_text()
-    assert status == 0, text
-    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    run = _one_run_with_law(tmp_path, '/hold', 'HoldingWsp', 0)
     scenario = load_scenario(LOW, {'wsp_test.initial_speed': 5.0})
     got = read_trace(Path(run['bag']), scenario)
     brake_time = scenario.block['brake.time']
@@ -241,17 +238,9 @@ def test_free_rolling_restarts_while_the_controller_holds_at_brake_time(tmp_path
 
 
 def test_controller_that_never_releases_fails_the_run_naming_the_valves(tmp_path):
-    domain = pick_domain_id()
-    with _controller(domain, '/keep', law='wsp_test_controllers:NeverReleasingWsp'), \
-            open(tmp_path / 'runner.log', 'wb') as log:
-        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/keep', '--json',
-                                  str(tmp_path / 'r.json')], log)
-        status = _wait(runner)
-    text = (tmp_path / 'runner.log').read_text()
-    assert status == 1, text
-    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    run = _one_run_with_law(tmp_path, '/keep', 'NeverReleasingWsp', 1)
     assert run['failed'] and 'active through 10 s of free rolling' in run['error'], run
-    assert '/wheelset_0/hold_valve' in run['error'] and 'Traceback' not in text
+    assert '/wheelset_0/hold_valve' in run['error']
 
 
 def _node_pids(domain):
