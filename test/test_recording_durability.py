@@ -103,6 +103,7 @@ def _run(args, capsys):
     (['-o', 'x', '--flush-interval', '0'], '--flush-interval must be in (0, 1]'),
     ([], 'give either -o/--output'),
     (['-o', 'x', '--reindex', 'y'], 'give either -o/--output'),
+    (['-o', 'x', '--topics', '/a', '--expect', '/b'], '--expect takes topics of --topics'),
 ])
 def test_bad_options_are_one_line_and_status_2(args, words, capsys):
     status, err = _run(args, capsys)
@@ -130,6 +131,24 @@ def test_unwritable_output_is_one_line_and_status_2(tmp_path):
     err = done.stderr.strip().splitlines()
     assert 'Traceback' not in done.stderr
     assert any('cannot create the bag /proc/x4' in line for line in err), done.stderr
+
+
+def test_an_expected_topic_without_a_publisher_is_one_line_and_status_2(tmp_path):
+    """--expect: the harness knows the topic is published; none matched is an error, not a
+    'ready' that would let it start a run the bag then records from a later message."""
+    from ros_harness import pick_domain_id, ros_env
+
+    done = subprocess.run([sys.executable, '-m', 'bogie_sim_ros.ros.record', '-o',
+                           str(tmp_path / 'b'), '--topics', '/joint_states', '/diagnostics',
+                           '--expect', '/joint_states', '--discovery-timeout', '1'],
+                          env=ros_env(pick_domain_id()), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert 'ready:' not in done.stdout
+    err = done.stderr.strip().splitlines()
+    assert ('bogie_sim_record: error: no publisher of --expect /joint_states matched within '
+            '1 s') in err, done.stderr
+    assert 'Traceback' not in done.stderr
 
 
 def test_sigterm_during_discovery_ends_within_a_second_of_it(tmp_path):

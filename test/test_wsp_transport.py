@@ -116,20 +116,15 @@ def test_grading_the_bag_again_gives_the_same_figures(over_ros, tmp_path, capsys
         assert graded[key] == run[key], key
 
 
-def _copy_bag_with_receive_lag(bag: Path, out: Path, lag_ns: int, keep_publish: bool) -> Path:
-    """Copy ``bag`` as a recorder that lags would log it: state topics ``lag_ns`` late.
+def _copy_bag(bag: Path, out: Path, times) -> Path:
+    """Copy ``bag`` to ``out``, each message at ``times(topic, message)``.
 
-    The log time of every message that is not a command is its send time plus ``lag_ns``
-    (what a receive-time recorder behind on the busy state topics writes); commands keep
-    theirs (a new topic's first message is taken at once). ``keep_publish``: the publish times
-    stay the send times (as Jazzy's ``ros2 bag record`` writes them), else they are 0.
+    ``times`` returns (log time, publish time) in ns, or None to leave the message out.
     """
     import shutil
 
     from mcap.reader import make_reader
     from mcap.writer import Writer
-
-    from bogie_sim_ros.wsp.bag import COMMAND_TOPICS
 
     out.mkdir()
     shutil.copy(bag / 'metadata.yaml', out / 'metadata.yaml')
@@ -145,12 +140,28 @@ def _copy_bag_with_receive_lag(bag: Path, out: Path, lag_ns: int, keep_publish: 
             if channel.id not in channels:
                 channels[channel.id] = writer.register_channel(
                     channel.topic, channel.message_encoding, schemas[schema.id])
-            command = channel.topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
-            log_time = msg.log_time + (0 if command else lag_ns)
-            writer.add_message(channels[channel.id], log_time, msg.data,
-                               msg.log_time if keep_publish else 0, msg.sequence)
+            at = times(channel.topic, msg)
+            if at is not None:
+                writer.add_message(channels[channel.id], at[0], msg.data, at[1], msg.sequence)
         writer.finish()
     return out
+
+
+def _copy_bag_with_receive_lag(bag: Path, out: Path, lag_ns: int, keep_publish: bool) -> Path:
+    """Copy ``bag`` as a recorder that lags would log it: state topics ``lag_ns`` late.
+
+    The log time of every message that is not a command is its send time plus ``lag_ns``
+    (what a receive-time recorder behind on the busy state topics writes); commands keep
+    theirs (a new topic's first message is taken at once). ``keep_publish``: the publish times
+    stay the send times (as Jazzy's ``ros2 bag record`` writes them), else they are 0.
+    """
+    from bogie_sim_ros.wsp.bag import COMMAND_TOPICS
+
+    def times(topic, msg):
+        command = topic.rsplit('/', 1)[-1] in COMMAND_TOPICS
+        return (msg.log_time + (0 if command else lag_ns),
+                msg.log_time if keep_publish else 0)
+    return _copy_bag(bag, out, times)
 
 
 def test_a_bag_logged_at_receive_times_grades_at_its_send_times(over_ros, tmp_path):
@@ -175,6 +186,33 @@ def test_a_bag_logged_at_receive_times_grades_at_its_send_times(over_ros, tmp_pa
     v0 = scenario.block['initial_speed']
     assert lost['stopping_distance'] - run['stopping_distance'] == \
         pytest.approx(0.2 * v0, abs=2 * 0.01 * v0)   # two publish periods of 10 ms
+
+
+def test_a_bag_without_the_first_demands_fails_the_run_naming_why(over_ros, tmp_path):
+    """A recorder that matched the demand topics late misses the demand's first messages.
+
+    Seen in a fresh clone: a recorder that had not yet discovered the runner's demand
+    publishers logged the demand from 1.19 s after it began; graded from there, the stop came
+    out 30 m (3.6 %) short. The same bag with the demand's first second left out: its
+    cylinders are at about half the demand at the bag's first demand (dead time 0.1 s, filling
+    time constant 1.3 s), above APPLIED_AT_DEMAND (5 %: reached 0.17 s after the demand), so the
+    run fails with that reason instead of being graded.
+    """
+    from bogie_sim_ros.wsp.bag import _read as read_bag
+    from bogie_sim_ros.wsp.bag import grade_bag
+
+    run = over_ros['doc']['runs'][0]
+    demand = read_bag(Path(run['bag']))['/eq/wheelset_0/brake_pressure_demand']
+    first = min(t for t, m in demand if m.data > 0.0)
+
+    def times(topic, msg):
+        late = topic.endswith('/brake_pressure_demand') and msg.log_time < first + 10**9
+        return None if late else (msg.log_time, msg.publish_time)
+    graded = grade_bag(_copy_bag(Path(run['bag']), tmp_path / 'late', times),
+                       load_scenario(LOW), record=False)
+    assert graded['failed'], graded['stopping_distance']
+    assert "the brake is applied before the bag's first demand" in graded['error']
+    assert 'misses the start of the demand' in graded['error']
 
 
 def test_no_controller_is_one_line_and_exit_2(tmp_path):

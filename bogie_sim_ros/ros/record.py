@@ -376,7 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
                              'S seconds pass without one, at most 30 s (a recorder behind on a '
                              'busy machine; default 0: stop at once)')
     parser.add_argument('--discovery-timeout', type=float, default=5.0,
-                        help='seconds to wait for the types of --topics not of the simulator')
+                        help='seconds to wait for the types of --topics not of the simulator, '
+                             'and for the publishers of --expect')
+    parser.add_argument('--expect', nargs='+', metavar='TOPIC', default=[],
+                        help="topics of --topics known to have a publisher: 'ready' only once "
+                             'each has one matched (none within --discovery-timeout: exit '
+                             'status 2)')
     return parser
 
 
@@ -388,6 +393,8 @@ def _check_options(opts) -> str | None:
     """Return the reason the options cannot be used, or None."""
     if (opts.output is None) == (opts.reindex is None):
         return 'give either -o/--output (record) or --reindex BAG'
+    if opts.expect and not set(opts.expect) <= set(opts.topics or ()):
+        return '--expect takes topics of --topics'
     if opts.wheelsets < 1:
         return f'--wheelsets must be a whole number >= 1, got {opts.wheelsets}'
     for name in ('duration', 'discovery_timeout', 'drain'):
@@ -458,21 +465,29 @@ def _say_ready_when_matched(node, executor, opts, stop: threading.Event) -> None
     state topics is about to be seen on all of them, so once any is seen, every state topic it
     always publishes (not /clock: publish_clock may be off; not the commands) must match too
     -- else 'ready' could come before a topic's reader matched and its first messages would be
-    lost (seen under load).
+    lost (seen under load). The same holds for a publisher this new participant has not yet
+    discovered at all: a harness names those it knows of with ``--expect`` (ValueError when
+    one has none matched within the discovery timeout).
     """
-    always = set() if opts.topics else {
+    always = set(opts.expect) if opts.topics else {
         t for t in simulator_topics(opts.wheelsets, opts.namespace) if t != '/clock'}
     subs = list(node.subscriptions)
     deadline = time.monotonic() + opts.discovery_timeout
     while time.monotonic() < deadline and not stop.is_set():
         in_graph = {sub.topic_name for sub in subs
                     if node.get_publishers_info_by_topic(sub.topic_name)}
-        expected = in_graph | (always if in_graph & always else set())
+        expected = in_graph | set(opts.expect) | (always if in_graph & always else set())
         waiting = [sub for sub in subs if sub.get_publisher_count() == 0
                    and sub.topic_name in expected]
         if not waiting:
             break
         executor.spin_once(timeout_sec=0.05)
+    unmatched = [] if stop.is_set() else [
+        sub.topic_name for sub in subs
+        if sub.get_publisher_count() == 0 and sub.topic_name in opts.expect]
+    if unmatched:
+        raise ValueError(f'no publisher of --expect {", ".join(unmatched)} matched within '
+                         f'{opts.discovery_timeout:g} s')
     matched = sum(1 for sub in subs if sub.get_publisher_count() > 0)
     print(f'ready: {matched}/{len(subs)} topics matched', flush=True)
 

@@ -197,12 +197,15 @@ class SimulatorProcess:
 class Recorder:
     """``bogie_sim_record --topics ...`` of one run in its own process (rosbags MCAP)."""
 
-    def __init__(self, path: Path, topics: dict):
+    def __init__(self, path: Path, topics: dict, expect: list):
+        """Start it on ``topics``; ``expect``: those of them known to have a publisher."""
         self.path = Path(path)
         self.log_path = self.path.with_name(self.path.name + '_record.log')
         self._log = open(self.log_path, 'wb')   # closed in stop()
         cmd = [sys.executable, '-m', 'bogie_sim_ros.ros.record', '-o', str(self.path),
                '--discovery-timeout', '10', '--drain', str(RECORDER_DRAIN), '--topics', *topics]
+        if expect:
+            cmd += ['--expect', *expect]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=dict(os.environ, PYTHONUNBUFFERED='1'),
                                      start_new_session=True, preexec_fn=_recorder_priority)
@@ -417,13 +420,28 @@ class RosProcedure:
 
     # ------------------------------------------------------------------ a run
     def open_bag(self, path: Path) -> None:
-        """Start the recorder of every graded topic into a new bag at ``path``; wait for it."""
-        self.recorder = Recorder(path, self.topics)
-        if not self.wait(self.recorder.ready, RECORDER_START_TIMEOUT):
+        """Start the recorder of every graded topic into a new bag at ``path``; wait for it.
+
+        Ready means matched both ways on what grading cannot do without. The recorder's
+        readers: it waits for a publisher on every topic that has one in this runner's graph
+        (a new participant discovers the others' endpoints one by one: a demand topic not
+        yet seen would be recorded from a later message, and the stop graded from there).
+        The demand's writers: this runner's, each matched with one reader more than before
+        (the recorder's), so that the first demand reaches the bag.
+        """
+        published = [t for t in self.topics if self.node.get_publishers_info_by_topic(t)]
+        readers = [pub.get_subscription_count() for pub in self._demand_pubs]
+        self.recorder = Recorder(path, self.topics, published)
+
+        def matched():
+            return self.recorder.ready() and all(
+                pub.get_subscription_count() > n
+                for pub, n in zip(self._demand_pubs, readers, strict=True))
+        if not self.wait(matched, RECORDER_START_TIMEOUT):
+            recorder_log = self.recorder.log_path
             self.close_bag()
             raise RunAbortedError(f'the recorder did not match its topics within '
-                                  f'{RECORDER_START_TIMEOUT:g} s; its output: '
-                                  f'{self.recorder.log_path}')
+                                  f'{RECORDER_START_TIMEOUT:g} s; its output: {recorder_log}')
 
     def close_bag(self) -> None:
         """Let the recorder take what is in flight, then end it (the bag is closed whole)."""

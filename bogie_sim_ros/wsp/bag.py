@@ -24,7 +24,9 @@ What comes from where (one sample per publish period, stamped with the simulatio
   before it, as in-process sample 0 is the state at which the demand is set. Logged means
   sent: grading orders by send time (:func:`_read`); a bag with receive times only (sqlite3)
   puts the demand too early by as much as its recorder lagged behind the state topics at that
-  moment, and the stop comes out longer by speed x that lag;
+  moment, and the stop comes out longer by speed x that lag. A brake already applied at
+  sample 0 (above :data:`APPLIED_AT_DEMAND` of the demand) means the bag lacks the demand's
+  first messages: the run fails with that reason instead of being graded from a later start;
 - slip: (V - omega r0) / sqrt(V^2 + v_min^2) per axle, the kernel's definition
   (physics/integrator.py) with the nominal wheel radius r0 (the contact's rolling radius is
   not on the topics; centred on the tread they agree);
@@ -56,6 +58,10 @@ WHEELSET_TOPICS = {
     'dump_valve': 'std_msgs/msg/Bool',
 }
 COMMAND_TOPICS = ('brake_pressure_demand', 'brake_torque', 'hold_valve', 'dump_valve')
+#: Share of the stop's largest demand above which a brake pressure (torque) at sample 0 shows
+#: the demand began before the bag's first demand message. Every stop starts released, and
+#: the brake's dead time keeps it there for a tick and more after the demand.
+APPLIED_AT_DEMAND = 0.05
 
 
 def bag_topics(num_wheelsets: int, namespace: str = '') -> dict:
@@ -325,8 +331,9 @@ def read_trace(path, scenario) -> dict:
 
     Returns ``{'trace': arrays as runner._Trace has them (from the demand on, up to and with
     the first sample below stop.speed), 'tick', 'v0', 'distance', 'stopped', 'timed_out',
-    'refused_commands', 'missing_from', 'incomplete', 'namespace', 'demand_run_time'}``
-    (the last: simulation time from the run's reset to sample 0, s); ConfigError (one
+    'refused_commands', 'missing_from', 'incomplete', 'namespace', 'applied_before_demand'
+    (the wheelsets braked at sample 0), 'demand_run_time'}`` (the last: simulation time
+    from the run's reset to sample 0, s); ConfigError (one
     line) for a bag that cannot hold the scenario's stop (no simulator topics, other axle
     count, no demand).
     """
@@ -387,11 +394,15 @@ def read_trace(path, scenario) -> dict:
     }
     incomplete = [k for k in ('speed', 'friction', 'brake', 'creep_force', 'normal_load')
                   if not np.all(np.isfinite(trace[k]))]
+    # a brake already applied at sample 0 was demanded before the bag's first demand message
+    # (a recorder that matched the demand topic late): the stop did not begin there
+    applied = trace['brake'][:, 0] > APPLIED_AT_DEMAND * np.max(trace['brake_demand'])
     return {'trace': trace, 'tick': w['tick'], 'v0': float(v[k0]),
             'distance': float(x[0][k_end] - x[0][k0]),
             'stopped': w['stopped'], 'timed_out': w['timed_out'],
             'refused_commands': refused, 'missing_from': w['missing'],
             'incomplete': incomplete, 'namespace': ns,
+            'applied_before_demand': [int(i) for i in np.flatnonzero(applied)],
             # s of simulation time from the run's start (its reset) to sample 0
             'demand_run_time': float(stamps[k0] - stamps[w['start']]) * 1e-9}
 
@@ -417,6 +428,13 @@ def grade_bag(path, scenario, record: bool = True) -> dict:
                    'the demand (recorder or node overloaded)')
     elif got['incomplete']:
         problem = f"topics missing from the bag: {', '.join(got['incomplete'])}"
+    elif got['applied_before_demand']:
+        axles = got['applied_before_demand']
+        pneumatic = resolve_params(scenario.params).get('brake.actuator') == 'pneumatic'
+        unit = (1e5, 'bar') if pneumatic else (1e3, 'kN m')
+        problem = (f"the brake is applied before the bag's first demand (wheelset {axles[0]} "
+                   f"at {tr['brake'][axles[0], 0] / unit[0]:.2f} {unit[1]}): the bag misses "
+                   'the start of the demand (a recorder that matched the demand topic late)')
     elif got['timed_out']:
         problem = (f"no stop within stop.max_time = {block['stop.max_time']:g} s (speed still "
                    f"{tr['speed'][-1]:.2f} m/s)")
