@@ -173,17 +173,21 @@ class SlipWsp(WspController):
         self.wheel_speed = np.zeros(n)
         self.deceleration = np.zeros(n)
         self.states = [APPLY] * n
-        self._since = np.zeros(n)          # time in the current state, s
-        self._released = np.zeros(n)       # time continuously released (hold or dump), s
-        self._reapply_clock = np.zeros(n)  # time within the pulsed re-application, s
-        self._applied = np.full(n, math.inf)   # time the brake has been (re)applied, s
-        self._forced = np.zeros(n, dtype=bool)  # re-applied by the safety timer
+        # per axle, as Python floats (the law runs every 10 ms of a stop: element access to
+        # numpy arrays would cost more than the law's arithmetic)
+        self._wheel_speed = [0.0] * n
+        self._deceleration = [0.0] * n
+        self._since = [0.0] * n            # time in the current state, s
+        self._released = [0.0] * n         # time continuously released (hold or dump), s
+        self._reapply_clock = [0.0] * n    # time within the pulsed re-application, s
+        self._applied = [math.inf] * n     # time the brake has been (re)applied, s
+        self._forced = [False] * n         # re-applied by the safety timer
         self._last_time = math.nan
         self._valves = np.zeros((n, 2), dtype=bool)
 
     # ------------------------------------------------------------------ the law
     def _update_reference(self, v, dt):
-        fastest = float(np.max(v))
+        fastest = max(v)
         if not math.isfinite(self.reference_speed):
             self.reference_speed = fastest
             return
@@ -213,28 +217,32 @@ class SlipWsp(WspController):
         if omega.shape != (self.num_axles,):
             raise ValueError(f'SlipWsp.step: expected {self.num_axles} angular velocities, got '
                              f'shape {omega.shape}')
-        if not np.all(np.isfinite(omega)) or not math.isfinite(time):
+        w = omega.tolist()
+        if not (all(map(math.isfinite, w)) and math.isfinite(time)):
             raise ValueError(f'SlipWsp.step: non-finite input (time {time!r}, angular '
-                             f'velocities {omega.tolist()})')
+                             f'velocities {w})')
         dt = self.period if not math.isfinite(self._last_time) else time - self._last_time
         if dt <= 0.0:
             return self._valves.copy()
         first = not math.isfinite(self._last_time)
         self._last_time = time
-        v = np.abs(omega) * self.wheel_radius
+        r = self.wheel_radius
+        v = [abs(x) * r for x in w]
         if first:
-            accel = np.zeros(self.num_axles)
+            accel = [0.0] * self.num_axles
         else:
-            accel = -(v - self.wheel_speed) / dt
+            accel = [-(a - b) / dt for a, b in zip(v, self._wheel_speed, strict=True)]
         # first-order filter of the wheel deceleration (exact for a constant input over dt)
         k = 1.0 - math.exp(-dt / self.deceleration_filter)
-        self.deceleration = self.deceleration + k * (accel - self.deceleration)
-        self.wheel_speed = v
+        decel = self._deceleration = [d + k * (a - d) for d, a in
+                                      zip(self._deceleration, accel, strict=True)]
+        self._wheel_speed = v
+        self.deceleration, self.wheel_speed = np.array(decel), np.array(v)
         self._update_reference(v, dt)
         v_ref = self.reference_speed
-        valves = np.zeros((self.num_axles, 2), dtype=bool)
+        valves = []
         for i in range(self.num_axles):
-            state = self._next_state(i, v_ref, v[i], self.deceleration[i], dt)
+            state = self._next_state(i, v_ref, v[i], decel[i], dt)
             if state != self.states[i]:
                 self.states[i] = state
                 self._since[i] = 0.0
@@ -248,13 +256,12 @@ class SlipWsp(WspController):
                 cycle = self.reapply_pulse + self.reapply_pause
                 hold = (self._reapply_clock[i] % cycle) >= self.reapply_pulse
                 self._reapply_clock[i] += dt
-            valves[i, 0] = hold
-            valves[i, 1] = state == DUMP
+            valves.append((hold, state == DUMP))
             self._released[i] = self._released[i] + dt if state in (HOLD, DUMP) else 0.0
             self._since[i] += dt
             self._applied[i] += dt
-        self._valves = valves
-        return valves.copy()
+        self._valves = np.array(valves, dtype=bool)
+        return self._valves.copy()
 
     def _next_state(self, i, v_ref, v, decel, dt):
         state = self.states[i]
