@@ -134,8 +134,11 @@ def test_unwritable_output_is_one_line_and_status_2(tmp_path):
 
 
 def test_an_expected_topic_without_a_publisher_is_one_line_and_status_2(tmp_path):
-    """--expect: the harness knows the topic is published; none matched is an error, not a
-    'ready' that would let it start a run the bag then records from a later message."""
+    """--expect names a topic the harness knows is published: none matched is an error.
+
+    Not a 'ready' that would let the harness start a run the bag then records from a later
+    message on.
+    """
     from ros_harness import pick_domain_id, ros_env
 
     done = subprocess.run([sys.executable, '-m', 'bogie_sim_ros.ros.record', '-o',
