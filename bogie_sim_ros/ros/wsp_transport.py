@@ -427,16 +427,24 @@ class RosProcedure:
         (a new participant discovers the others' endpoints one by one: a demand topic not
         yet seen would be recorded from a later message, and the stop graded from there).
         The demand's writers: this runner's, each matched with one reader more than before
-        (the recorder's), so that the first demand reaches the bag.
+        (the recorder's), so that the first demand reaches the bag; a reader that has left
+        the graph since (the last run's recorder, once its departure is known) counts as
+        one fewer before.
         """
         published = [t for t in self.topics if self.node.get_publishers_info_by_topic(t)]
-        readers = [pub.get_subscription_count() for pub in self._demand_pubs]
+
+        def readers(topic):
+            return {bytes(i.endpoint_gid) for i in
+                    self.node.get_subscriptions_info_by_topic(topic)}
+        before = [(pub.get_subscription_count(), readers(t))
+                  for pub, t in zip(self._demand_pubs, self.demand_topics, strict=True)]
         self.recorder = Recorder(path, self.topics, published)
 
         def matched():
             return self.recorder.ready() and all(
-                pub.get_subscription_count() > n
-                for pub, n in zip(self._demand_pubs, readers, strict=True))
+                pub.get_subscription_count() + len(known - readers(t)) > count
+                for pub, t, (count, known) in zip(self._demand_pubs, self.demand_topics,
+                                                   before, strict=True))
         if not self.wait(matched, RECORDER_START_TIMEOUT):
             recorder_log = self.recorder.log_path
             self.close_bag()
