@@ -330,9 +330,9 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
                           jump_y=gtab.jump_y, jump_yaw=jump_yaw, nodes_dy=nodes_dy,
                           flange_fields=FLANGE_FIELDS, yaw_fine=gtab.yaw_fine,
                           n_outer=gtab.n_outer)
-    # the geometry's node values and the differences are done with: freed before the look-up
-    # data (the largest array of a first start) is made
-    del gtab, gd, known, mech_dy, nodes, nodes_dy
+    # the geometry's table and the differences are done with: freed before the look-up data
+    # (the largest array of a first start) is made (the compact fields live on in tab)
+    del gtab, gd, known, mech_dy
     meta = tab.meta
     # the look-up data, the largest array of a first start, goes to the cache a few fields at a
     # time, never whole in memory; the run maps it from there, as every later start does
