@@ -252,6 +252,43 @@ def test_controller_that_stops_answering_fails_the_run_and_keeps_the_bag(tmp_pat
     assert run['transport'] == 'ros' and _read_bag_messages(run['bag']) > 0
 
 
+def _simulator_pid(namespace: str) -> int | None:
+    """The pid of the node the runner started in ``namespace`` (its command line), or None."""
+    for proc in Path('/proc').iterdir():
+        try:
+            args = (proc / 'cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        if b'--paused' in args and f'__ns:={namespace}'.encode() in args:
+            return int(proc.name)
+    return None
+
+
+def test_a_node_that_stalls_is_not_a_controller_that_stops_answering(tmp_path):
+    """The node stopped for 1 s mid-stop: no samples, so no valve commands, for 1 s of wall time.
+
+    Seen in a fresh clone beside a CPU hog: the node published nothing for 0.67 s, and the
+    runner, which then counted the controller's silence in wall time, failed the run as
+    'the controller stopped answering'. It counts in simulated time now: the run is whole.
+    """
+    domain = pick_domain_id()
+    with _controller(domain, '/stall'), open(tmp_path / 'runner.log', 'wb') as log:
+        runner = _runner(domain, [LOW, *SHORT, '--namespace', '/stall', '--json',
+                                  str(tmp_path / 'r.json')], log)
+        _wait_for_bag(runner, tmp_path / 'r_bags', tmp_path / 'runner.log')
+        pid = _simulator_pid('/stall')
+        assert pid is not None
+        time.sleep(1.5)             # into the stop (brake.time 0.5 s): when to stall, not a wait
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(1.0)             # the stall: twice CONTROLLER_SILENCE, a fifth of STATE_SILENCE
+        os.kill(pid, signal.SIGCONT)
+        status = _wait(runner)
+    text = (tmp_path / 'runner.log').read_text()
+    assert status == 0, text
+    run = json.loads((tmp_path / 'r.json').read_text())['runs'][0]
+    assert not run['failed'], run['error']
+
+
 def test_free_rolling_restarts_while_the_controller_holds_at_brake_time(tmp_path):
     """HoldingWsp holds every valve for its first 1.2 s: the stop waits, then is the scenario's.
 

@@ -17,10 +17,10 @@ a bridge) and talks to the simulator over the plant topics. The runner:
    as it arrives into one MCAP bag per run, and the figures are computed from that bag
    (:func:`bogie_sim_ros.wsp.bag.grade_bag`), so ``--grade`` on it gives the same figures.
 
-Faults are results: a controller that stops answering mid-stop (no valve command for
-:data:`CONTROLLER_SILENCE` s) fails the run with that reason, its bag kept; a node that dies
-or stops publishing fails the run and ends the campaign (:class:`SimulatorLostError`); the
-commands the node refuses are counted from the bag.
+Faults are results: a controller that stops answering mid-stop (no valve command through
+:data:`CONTROLLER_SILENCE` s of simulated time) fails the run with that reason, its bag kept;
+a node that dies or stops publishing fails the run and ends the campaign
+(:class:`SimulatorLostError`); the commands the node refuses are counted from the bag.
 """
 import json
 import os
@@ -46,8 +46,9 @@ from .util import COMMAND_QOS, COMMAND_RECORD_QOS, STATE_RECORD_QOS
 __all__ = ['CONTROLLER_SILENCE', 'ControllerAbsentError', 'RosProcedure', 'SimulatorLostError',
            'SimulatorProcess']
 
-#: s of wall time without a valve command, while the node runs, after which the controller
-#: counts as having stopped answering (a WSP unit commands its valves every cycle).
+#: s of simulated time without a valve command after which the controller counts as having
+#: stopped answering (a WSP unit commands its valves every cycle). Simulated, not wall time:
+#: a node that stalls publishes no samples to answer, and its stall is not the controller's.
 CONTROLLER_SILENCE = 0.5
 #: s of wall time without a state from the running node: it is stuck.
 STATE_SILENCE = 5.0
@@ -256,7 +257,7 @@ class RosProcedure:
         self.sim = None             # the node's process, once waited for
         self.last_stamp = None      # ns, newest joint_states stamp
         self.last_state_wall = None
-        self.last_valve_wall = None
+        self.last_valve_stamp = None   # ns, the newest state's stamp when a valve command came
         self.speeds = [None] * nw
         self.diagnostics_stamps = []
         # What the procedure itself follows (the bag is written by the recorder's process:
@@ -308,7 +309,7 @@ class RosProcedure:
                     st = msg.header.stamp
                     self.diagnostics_stamps.append(st.sec * 1_000_000_000 + st.nanosec)
             else:
-                self.last_valve_wall = time.monotonic()
+                self.last_valve_stamp = self.last_stamp
                 self.valves[suffix] = bool(msg.data)
         return callback
 
@@ -501,7 +502,7 @@ def drive_stop(ros: RosProcedure, sim: SimulatorProcess, bag_path: Path,
     try:
         t_start = _reset_and_resume(ros)
         resumed = time.monotonic()
-        ros.last_valve_wall = None
+        ros.last_valve_stamp = None
         demand_stamp = None
         brake_time, ramp = block['brake.time'], block['brake.ramp_time']
         t_demand = None   # s since the (last) reset of the first demand: brake.time
@@ -539,11 +540,12 @@ def drive_stop(ros: RosProcedure, sim: SimulatorProcess, bag_path: Path,
                 demand_stamp = ros.last_stamp
                 share = 1.0 if ramp <= 0.0 else min(1.0, (t - t_demand) / ramp)
                 ros.publish_demand(share)
-            if now - (ros.last_valve_wall or resumed) > CONTROLLER_SILENCE:
+            answered = ros.last_valve_stamp
+            if (ros.last_stamp - max(t_start, answered or t_start)) * 1e-9 > CONTROLLER_SILENCE:
                 when = (f'{t - t_demand:.2f} s after the demand' if t_demand is not None
                         else f'{t:.2f} s into the free rolling')
                 reason = (f'the controller stopped answering: no valve command for '
-                          f'{CONTROLLER_SILENCE:g} s ({when})')
+                          f'{CONTROLLER_SILENCE:g} s of simulated time ({when})')
                 break
             if t_demand is not None and None not in ros.speeds and (
                     sum(ros.speeds) / ros.nw <= block['stop.speed']
