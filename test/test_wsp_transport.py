@@ -253,7 +253,7 @@ def test_controller_that_stops_answering_fails_the_run_and_keeps_the_bag(tmp_pat
 
 
 def _simulator_pid(namespace: str) -> int | None:
-    """The pid of the node the runner started in ``namespace`` (its command line), or None."""
+    """Return the pid of the node the runner started in ``namespace`` (None: not found)."""
     for proc in Path('/proc').iterdir():
         try:
             args = (proc / 'cmdline').read_bytes().split(b'\0')
