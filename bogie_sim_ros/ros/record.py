@@ -469,7 +469,7 @@ def _say_ready_when_matched(node, executor, opts, stop: threading.Event) -> None
     discovered at all: a harness names those it knows of with ``--expect`` (ValueError when
     one has none matched within the discovery timeout).
     """
-    always = set(opts.expect) if opts.topics else {
+    always = set() if opts.topics else {
         t for t in simulator_topics(opts.wheelsets, opts.namespace) if t != '/clock'}
     subs = list(node.subscriptions)
     deadline = time.monotonic() + opts.discovery_timeout

@@ -170,8 +170,6 @@ class SlipWsp(WspController):
         self.wheel_radius = float(wheel_radius)
         self.reference_speed = math.nan
         self.vehicle_deceleration = 0.0    # learnt while all axles are applied, m/s^2
-        self.wheel_speed = np.zeros(n)
-        self.deceleration = np.zeros(n)
         self.states = [APPLY] * n
         # per axle, as Python floats (the law runs every 10 ms of a stop: element access to
         # numpy arrays would cost more than the law's arithmetic)
@@ -184,6 +182,16 @@ class SlipWsp(WspController):
         self._forced = [False] * n         # re-applied by the safety timer
         self._last_time = math.nan
         self._valves = np.zeros((n, 2), dtype=bool)
+
+    @property
+    def wheel_speed(self) -> np.ndarray:
+        """Per axle, the sensed peripheral speed of the last step, m/s."""
+        return np.array(self._wheel_speed)
+
+    @property
+    def deceleration(self) -> np.ndarray:
+        """Per axle, the filtered wheel deceleration of the last step, m/s^2."""
+        return np.array(self._deceleration)
 
     # ------------------------------------------------------------------ the law
     def _update_reference(self, v, dt):
@@ -237,7 +245,6 @@ class SlipWsp(WspController):
         decel = self._deceleration = [d + k * (a - d) for d, a in
                                       zip(self._deceleration, accel, strict=True)]
         self._wheel_speed = v
-        self.deceleration, self.wheel_speed = np.array(decel), np.array(v)
         self._update_reference(v, dt)
         v_ref = self.reference_speed
         valves = []
