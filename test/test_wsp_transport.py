@@ -198,11 +198,10 @@ def test_a_bag_without_the_first_demands_fails_the_run_naming_why(over_ros, tmp_
     time constant 1.3 s), above APPLIED_AT_DEMAND (5 %: reached 0.17 s after the demand), so the
     run fails with that reason instead of being graded.
     """
-    from bogie_sim_ros.wsp.bag import _read as read_bag
     from bogie_sim_ros.wsp.bag import grade_bag
 
     run = over_ros['doc']['runs'][0]
-    demand = read_bag(Path(run['bag']))['/eq/wheelset_0/brake_pressure_demand']
+    demand = _read(Path(run['bag']))['/eq/wheelset_0/brake_pressure_demand']
     first = min(t for t, m in demand if m.data > 0.0)
 
     def times(topic, msg):
@@ -420,19 +419,18 @@ def test_campaign_over_ros_resets_between_runs_and_counts_refused_commands(tmp_p
         # The stop itself, against the local one without WSP: the example controller over
         # ROS only lengthens it. On these rails the last half second slides (the creepage
         # over a speed near zero), where it dumps, a few publish periods later than in
-        # process. Measured beside a CPU-bound process, before the demand waited for the
-        # valves (below): 1.6 % and 8.3 % longer (in process, the builtin law: 0.5 %). Up
-        # to 15 %: a stop from an 8 % higher speed (distance ~ v^2: 17 % longer) or from
-        # none (no reset) is outside.
+        # process (in process, the builtin law lengthens it by 0.5 %). Up to 15 %: a stop
+        # from an 8 % higher speed (distance ~ v^2: 17 % longer) or from none (no reset) is
+        # outside.
         assert 0.98 * ref['stopping_distance'] <= r['stopping_distance'] \
             <= 1.15 * ref['stopping_distance'], (r['stopping_distance'], ref['stopping_distance'])
         # The stop starts at the state the runner answered with the demand, never before:
         # the bag is in the order things were published (bogie_sim_record logs send times),
-        # not the order a lagging recorder received them in. That state is brake.time's,
-        # or a later one when the loop lags (0.1 s: ten publish periods), or, after the
-        # reset, when the controller releases the valves it held through it (the sensors
-        # jump from the last stop's standstill to 5 m/s): then within 0.1 s of its release,
-        # and no valve is active at the demand.
+        # not the order a lagging recorder received them in. That state is brake.time's
+        # (after the restarts of the free rolling while the controller, not reset with the
+        # node, still held a valve), or a later one when the loop lags, then within 0.1 s
+        # (ten publish periods) of the controller's last release; no valve is active at the
+        # demand.
         at = got['demand_run_time']
         brake_time = scenario.block['brake.time']
         assert brake_time - 1e-9 <= at, (at, brake_time)
