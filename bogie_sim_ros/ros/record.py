@@ -37,7 +37,11 @@ plot against it with "use timestamp in header".
 
 Messages are written as received on the wire (``raw`` subscriptions: the CDR bytes, no
 deserialisation); :meth:`BagWriter.write` also takes message objects and serialises them with
-``rclpy.serialization.serialize_message``.
+``rclpy.serialization.serialize_message``. They are taken by :class:`MessageIntake`, not by an
+rclpy executor: at each wake-up it takes everything every reader holds, in one pass. The
+Python executor rebuilds its wait set and makes a task for every message, many times the cost
+of writing it, and a recorder that falls behind loses samples once its readers' queues
+overflow. The last line the recorder prints says how far behind it ever was.
 """
 import argparse
 import contextlib
@@ -55,6 +59,7 @@ __all__ = [
     'STATE_TOPICS',
     'BagWriteError',
     'BagWriter',
+    'MessageIntake',
     'bag_directory',
     'main',
     'reindex',
@@ -248,6 +253,68 @@ class BagWriter:
         self.close()
 
 
+class MessageIntake:
+    """The recorder's readers, and the loop that takes what they hold; in place of an executor.
+
+    :meth:`add` a raw subscription with a callback ``write(data, info)`` (CDR bytes, the
+    message info of ``take_message``: ``source_timestamp``, ``received_timestamp`` in ns).
+    :meth:`spin_once` waits for any reader to hold a message, then takes every message of
+    every ready reader. One wait set serves the whole recording; no task per message. This
+    is rclpy's own ``wait_for_message`` loop (its WaitSet), over many subscriptions.
+    ``lag`` is the longest time (s) a message waited between its send and its take.
+    """
+
+    def __init__(self, node):
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+
+        self._rclpy = rclpy_implementation
+        self._node = node
+        self._readers = []     # (subscription, write)
+        self._wait_set = None
+        self._handles = contextlib.ExitStack()
+        self.lag = 0.0
+
+    def add(self, subscription, write) -> None:
+        """Take ``subscription``'s messages (raw, with their info) into ``write``."""
+        self._handles.enter_context(subscription.handle)   # valid while the intake lives
+        self._readers.append((subscription, write))
+        self._wait_set = None
+
+    def spin_once(self, timeout_sec: float) -> int:
+        """Wait up to ``timeout_sec`` for a message; take all there are; return their count."""
+        if not self._readers:
+            time.sleep(timeout_sec)   # nothing to wait on yet (rcl refuses an empty wait set)
+            return 0
+        if self._wait_set is None:
+            self._wait_set = self._rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0,
+                                                 self._node.context.handle)
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for subscription, _ in self._readers:
+            wait_set.add_subscription(subscription.handle)
+        wait_set.wait(round(timeout_sec * 1e9))
+        ready = set(wait_set.get_ready_entities('subscription'))
+        taken = 0
+        now = time.time_ns()
+        for subscription, write in self._readers:
+            handle = subscription.handle
+            if handle.pointer not in ready:
+                continue
+            while (message := handle.take_message(subscription.msg_type, True)) is not None:
+                data, info = message
+                sent = info.get('source_timestamp') or now
+                self.lag = max(self.lag, (now - sent) * 1e-9)
+                write(data, info)
+                taken += 1
+        return taken
+
+    def close(self) -> None:
+        """Release the subscriptions' handles (before the node is destroyed)."""
+        self._handles.close()
+        self._readers = []
+        self._wait_set = None
+
+
 def _recoverable_records(mcap_file: Path):
     """(schemas, channels, messages) of every complete record of an MCAP file, in file order.
 
@@ -409,7 +476,7 @@ def _check_options(opts) -> str | None:
     return None
 
 
-def _resolve_types(node, executor, wanted: list, known: dict, timeout: float,
+def _resolve_types(node, intake, wanted: list, known: dict, timeout: float,
                    stop: threading.Event) -> dict:
     """{topic: type name}: known simulator types, others discovered from the ROS graph.
 
@@ -431,7 +498,7 @@ def _resolve_types(node, executor, wanted: list, known: dict, timeout: float,
         if time.monotonic() > deadline:
             raise ValueError(f'no publisher of {", ".join(unknown)} within {timeout:g} s '
                              f'(type unknown)')
-        executor.spin_once(timeout_sec=0.1)
+        intake.spin_once(timeout_sec=0.1)
     return {t: topics[t] for t in wanted}
 
 
@@ -457,7 +524,7 @@ def _reindex_command(bag: str, prog: str) -> int:
     return 0
 
 
-def _say_ready_when_matched(node, executor, opts, stop: threading.Event) -> None:
+def _say_ready_when_matched(node, intake, opts, stop: threading.Event) -> None:
     """Print 'ready' once every topic with a publisher in the graph has it matched.
 
     So a harness can start the run then instead of sleeping (stdout, one line, flushed).
@@ -481,7 +548,7 @@ def _say_ready_when_matched(node, executor, opts, stop: threading.Event) -> None
                    and sub.topic_name in expected]
         if not waiting:
             break
-        executor.spin_once(timeout_sec=0.05)
+        intake.spin_once(timeout_sec=0.05)
     unmatched = [] if stop.is_set() else [
         sub.topic_name for sub in subs
         if sub.get_publisher_count() == 0 and sub.topic_name in opts.expect]
@@ -503,8 +570,8 @@ def _recording_problem(opts, bag_path: Path) -> str | None:
     return ros_log_folder_problem()
 
 
-def _close_bag(bag, bag_path, prog: str, status: int) -> int:
-    """Close ``bag`` and say what it holds; return the exit status."""
+def _close_bag(bag, bag_path, prog: str, status: int, lag: float) -> int:
+    """Close ``bag`` and say what it holds and the recorder's ``lag`` (s); the exit status."""
     if bag.error is None:
         try:
             bag.close()
@@ -513,12 +580,13 @@ def _close_bag(bag, bag_path, prog: str, status: int) -> int:
             status = 1
     if bag.error is None:
         total = sum(bag.counts.values())
-        print(f'{prog}: wrote {total} messages to {bag_path}', file=sys.stderr)
+        print(f'{prog}: wrote {total} messages to {bag_path} (taken at most {lag:.3f} s '
+              f'after they were sent)', file=sys.stderr)
     return status
 
 
-def _subscribe_all(node, bag, topics, known, last_write):
-    """Subscribe to every topic of ``topics``, each message written to ``bag`` as it comes."""
+def _subscribe_all(node, intake, bag, topics, known, last_write):
+    """Subscribe to every topic of ``topics``, each message taken by ``intake`` into ``bag``."""
     from rclpy.qos import ReliabilityPolicy
 
     from .plant_topics import PLANT_COMMANDS
@@ -546,14 +614,16 @@ def _subscribe_all(node, bag, topics, known, last_write):
             info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
             for info in node.get_publishers_info_by_topic(topic))
         sub_qos = COMMAND_RECORD_QOS if command or others_best_effort else STATE_RECORD_QOS
-        node.create_subscription(_message_class(name), topic, callback, sub_qos, raw=True)
+        # the intake takes the messages (the subscription's own callback is never called)
+        intake.add(node.create_subscription(_message_class(name), topic, callback,
+                                            sub_qos, raw=True), callback)
 
 
-def _record(node, executor, opts, bag_path, stop, on_bag):
+def _record(node, intake, opts, bag_path, stop, on_bag):
     """Record until ``stop``, --duration, then the --drain; ``on_bag(bag)`` once it exists."""
     known = simulator_topics(opts.wheelsets, opts.namespace, commands=True)
     if opts.topics:
-        topics = _resolve_types(node, executor, opts.topics, known, opts.discovery_timeout,
+        topics = _resolve_types(node, intake, opts.topics, known, opts.discovery_timeout,
                                 stop)
     else:
         topics = simulator_topics(opts.wheelsets, opts.namespace, commands=opts.commands)
@@ -563,19 +633,19 @@ def _record(node, executor, opts, bag_path, stop, on_bag):
         raise ValueError(f'cannot create the bag {bag_path}: {exc}') from None
     on_bag(bag)
     last_write = [time.monotonic()]
-    _subscribe_all(node, bag, topics, known, last_write)
+    _subscribe_all(node, intake, bag, topics, known, last_write)
     node.get_logger().info(f'recording {len(topics)} topics into {bag_path}')
-    _say_ready_when_matched(node, executor, opts, stop)
+    _say_ready_when_matched(node, intake, opts, stop)
     end = time.monotonic() + opts.duration if opts.duration > 0.0 else float('inf')
     while not stop.is_set() and time.monotonic() < end:
-        executor.spin_once(timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
+        intake.spin_once(timeout_sec=min(0.1, max(0.0, end - time.monotonic())))
         bag.flush_if_due()
     # --drain: what the readers hold already goes into the bag before it closes (bounded:
     # a publisher that never pauses must not keep the recorder from ending)
     drain_end = time.monotonic() + MAX_DRAIN
     while (opts.drain > 0.0 and time.monotonic() - last_write[0] < opts.drain
            and time.monotonic() < drain_end):
-        executor.spin_once(timeout_sec=0.01)
+        intake.spin_once(timeout_sec=0.01)
         bag.flush_if_due()
 
 
@@ -599,7 +669,7 @@ def _parse_command_line(argv, prog):
 def main(args=None) -> int:
     """Record until SIGINT/SIGTERM (or --duration); return the exit status."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if args is None else args)
@@ -621,12 +691,11 @@ def main(args=None) -> int:
         signal.signal(sig, lambda *_: stop.set())
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('bogie_sim_record')
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    intake = MessageIntake(node)
     bags = []
     status = 0
     try:
-        _record(node, executor, opts, bag_path, stop, bags.append)
+        _record(node, intake, opts, bag_path, stop, bags.append)
     except (KeyboardInterrupt, ExternalShutdownException, _StoppedError):
         pass
     except ValueError as exc:
@@ -637,8 +706,8 @@ def main(args=None) -> int:
         status = 1
     finally:
         if bags:
-            status = _close_bag(bags[0], bag_path, prog, status)
-        executor.shutdown()
+            status = _close_bag(bags[0], bag_path, prog, status, intake.lag)
+        intake.close()
         node.destroy_node()
         rclpy.try_shutdown()
     return status
