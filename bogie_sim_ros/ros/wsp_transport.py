@@ -34,7 +34,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -250,7 +250,10 @@ class RosProcedure:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(RUNNER_NODE, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # rclpy's C++ events executor: the runner follows 13 topics of a four-axle vehicle at
+        # 100 Hz on the machine that runs the loop; the Python executor's wait-set rebuild
+        # and task per message would cost it several times what the messages do
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.topics = bag_topics(nw, self.ns)
         self.recorder = None
