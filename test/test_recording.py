@@ -10,6 +10,7 @@ received. Then the recording tool ``bogie_sim_record`` runs in a process of its 
 One paused simulator for the module.
 """
 import itertools
+import re
 import signal
 import subprocess
 import sys
@@ -170,6 +171,18 @@ def test_record_to_mcap_and_read_back(sim, tmp_path):
     assert [s.name for s in diag.status] == ['/bogie_sim: wheelset_0', '/bogie_sim: simulator']
 
 
+def _check_summary(output: str, by_topic: dict, seconds: float) -> None:
+    """Check the recorder's last line: what the bag holds, the longest send-to-take delay.
+
+    The delay is the recorder's lag: no more than the ``seconds`` the recording lasted.
+    """
+    summary = re.search(r'wrote (\d+) messages to \S+ \(taken at most ([0-9.]+) s after they '
+                        r'were sent\)', output)
+    assert summary, output
+    assert int(summary.group(1)) == sum(len(m) for m in by_topic.values())
+    assert 0.0 <= float(summary.group(2)) <= seconds
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_bogie_sim_record_killed_mid_run_leaves_a_complete_bag(sim, tmp_path, sig):
     """The tool records N lock-stepped periods (content known).
@@ -229,6 +242,7 @@ def test_bogie_sim_record_killed_mid_run_leaves_a_complete_bag(sim, tmp_path, si
     by_topic, types = _read_bag(bag)
     assert types == {t: type_name(m) for t, m in TOPICS.items()}
     t_end = time.time_ns()
+    _check_summary(output, by_topic, (t_end - t_start) * 1e-9)
     for topic in TOPICS:
         if topic == '/diagnostics':
             continue
