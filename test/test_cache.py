@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -115,7 +116,8 @@ def test_contact_table_rebuilt_after_a_solver_edit(package_copy, tmp_path):
         out = subprocess.run([sys.executable, '-c', _CACHED_SCRIPT, str(store)], env=env,
                              cwd=tmp_path, capture_output=True, text=True, timeout=600,
                              check=True)
-        return out.stdout.split()[-1] == 'True', sorted(p.name for p in store.iterdir())
+        # the entries (not the records of their verification beside them)
+        return out.stdout.split()[-1] == 'True', sorted(p.name for p in store.glob('*.npz'))
 
     built, files = run()
     assert built and len(files) == 1
@@ -163,6 +165,43 @@ def test_damaged_entry_is_reported_removed_and_absent(tmp_path, caplog, how, map
     assert len(caplog.records) == 1 and str(path) in caplog.records[0].getMessage()
     assert '\n' not in caplog.records[0].getMessage()
     assert not path.exists()
+
+
+def _aged(path, seconds=10.0):
+    """Set ``path``'s mtime ``seconds`` back: an entry written that long ago."""
+    t = time.time() - seconds
+    os.utime(path, (t, t))
+
+
+def test_verified_entry_is_mapped_without_reading_it_through(tmp_path, monkeypatch, caplog):
+    """The first load checks the checksum and records it; the next ones trust the record.
+
+    Trusted: the mapped array is not read (no chunk of it), the arrays are the same. A write
+    into the file after that (a bit flipped, same size and inode) is verified again and
+    caught; a file written less than VERIFY_AGE ago is not recorded (a coarse file-system
+    clock could give a write right after it the same mtime).
+    """
+    path = tmp_path / 'entry.npz'
+    data = np.linspace(0.0, 1.0, 50_000)
+    shapes = {'meta': (6,), 'data': (50_000,)}
+    assert cache.save_arrays(path, meta=np.arange(6.0), data=data)
+    record = tmp_path / 'entry.npz.verified'
+    assert cache.load_arrays(path, shapes, mapped=('data',)) is not None
+    assert not record.exists(), 'written just now: not recorded'
+    _aged(path)
+    read = []
+    real = cache._file_chunks
+    monkeypatch.setattr(cache, '_file_chunks', lambda *a: read.append(a[2]) or real(*a))
+    first = cache.load_arrays(path, shapes, mapped=('data',))
+    assert read == ['data'] and record.exists()
+    second = cache.load_arrays(path, shapes, mapped=('data',))
+    assert read == ['data'], 'trusted: not read through again'
+    assert _is_mapped(second['data']) and np.array_equal(second['data'], first['data'])
+    _damage(path, 'bit-flipped')
+    with caplog.at_level(logging.WARNING, logger='bogie_sim_ros.cache'):
+        assert cache.load_arrays(path, shapes, mapped=('data',)) is None
+    assert 'checksum mismatch' in caplog.records[0].getMessage()
+    assert not path.exists() and not record.exists()
 
 
 def test_streamed_array_is_written_as_the_whole_array_would_be(tmp_path):

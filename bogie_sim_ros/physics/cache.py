@@ -18,7 +18,9 @@ file below a folder (numba's folder: every kernel module of the core, present or
 
 Entries. :func:`save_arrays` writes an npz atomically with a format version and a SHA-256 of
 the arrays; :func:`load_arrays` checks the version, the checksum and the shapes the caller
-expects before anything reads the data. Whatever is wrong with an entry (empty, truncated,
+expects before anything reads the data (the checksum once per file: a verified file is
+recorded beside it by its identity, and trusted while it is unchanged). Whatever is wrong with
+an entry (empty, truncated,
 bit-flipped, from an older format, arrays of the wrong shape: a short table once made the
 look-up kernel read past its end and segfault) is reported in one line on the
 ``bogie_sim_ros.cache`` logger, the file is removed and ``None`` is returned, so the caller
@@ -39,6 +41,7 @@ import re
 import shutil
 import struct
 import tempfile
+import time
 import zipfile
 
 import numpy as np
@@ -60,6 +63,8 @@ __all__ = [
 
 # Version of the entry layout written by save_arrays (not of the physics: the sources are hashed).
 FORMAT_VERSION = 1
+#: s since its last write after which a verified entry's checksum is recorded (load_arrays).
+VERIFY_AGE = 1.0
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]      # .../bogie_sim_ros
 _PACKAGE = _PACKAGE_DIR.name
 _log = logging.getLogger('bogie_sim_ros.cache')
@@ -334,6 +339,49 @@ def _file_chunks(f, nbytes: int, name: str):
         yield chunk
 
 
+def _file_identity(st: os.stat_result) -> str:
+    """Return what tells one file's content from another's without reading it.
+
+    Device, inode, size, and the modification and status-change times (ns): an entry is
+    replaced by a rename (another inode), and a write into a file moves its ctime, which no
+    program can set back.
+    """
+    return f'{st.st_dev}:{st.st_ino}:{st.st_size}:{st.st_mtime_ns}:{st.st_ctime_ns}'
+
+
+def _verified_path(path: str) -> str:
+    return f'{path}.verified'
+
+
+def _verified_checksum(path: str, identity: str) -> str | None:
+    """Return the checksum recorded when the file of ``identity`` at ``path`` was verified.
+
+    None if it was not (no record, or the record of another file or of a changed one).
+    """
+    try:
+        with open(_verified_path(path), encoding='ascii') as f:
+            recorded, checksum = f.read().split()
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    return checksum if recorded == identity else None
+
+
+def _record_verified(path: str, identity: str, checksum: str) -> None:
+    """Record that the file of ``identity`` at ``path`` has the right ``checksum`` (atomic).
+
+    A later load then maps the entry without reading it through; a cache folder that is not
+    writable only keeps every load verifying.
+    """
+    tmp = f'{_verified_path(path)}.{os.getpid()}.tmp'
+    try:
+        with writing(tmp):
+            with open(tmp, 'w', encoding='ascii') as f:
+                f.write(f'{identity} {checksum}\n')
+            os.replace(tmp, _verified_path(path))
+    except OSError:
+        pass
+
+
 def _open_entry(path: str, random_access: bool):
     """Open ``path`` for reading; with ``random_access``, drop its cached pages, read-ahead off.
 
@@ -346,8 +394,13 @@ def _open_entry(path: str, random_access: bool):
     return f
 
 
-def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray], str]:
-    """Arrays of the entry (those named in ``mapped`` memory-mapped) and their checksum.
+def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray], str,
+                                                            os.stat_result]:
+    """Arrays of the entry (those named in ``mapped`` memory-mapped), their checksum, its stat.
+
+    The stat is that of the file read (:func:`_file_identity`). A file this process or an
+    earlier one verified already (:func:`_verified_checksum`) is not read through again: the
+    checksum returned is the one recorded when it was verified.
 
     A mapped array is checksummed by reading the file, not through its mapping, so that the
     process's resident set holds only the pages the simulation touches later (``ps -o rss``
@@ -363,13 +416,17 @@ def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray]
     content, h = {}, hashlib.sha256()
     # every read through this one descriptor: another one would read ahead at full size
     with _open_entry(path, random_access=bool(mapped)) as f, zipfile.ZipFile(f) as zf:
+        st = os.fstat(f.fileno())
+        verified = _verified_checksum(path, _file_identity(st))
+        if verified is not None:
+            h = None   # verified before: the checksum is not computed again
         infos = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith('.npy')}
         whole_file = None
         for name in sorted(infos):
             if name not in mapped or name.startswith('_'):
                 with zf.open(infos[name]) as member:
                     content[name] = np.lib.format.read_array(member, allow_pickle=False)
-                if not name.startswith('_'):
+                if h is not None and not name.startswith('_'):
                     a = np.ascontiguousarray(content[name])
                     _checksum_update(h, name, a.dtype, a.shape, [a.reshape(-1).view(np.uint8)])
                 continue
@@ -377,8 +434,10 @@ def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray]
             if dtype.hasobject or fortran:
                 raise ValueError(f'array {name!r} is not a plain C-order array')
             count = math.prod(shape)
-            f.seek(offset)
-            _checksum_update(h, name, dtype, shape, _file_chunks(f, dtype.itemsize * count, name))
+            if h is not None:
+                f.seek(offset)
+                _checksum_update(h, name, dtype, shape,
+                                 _file_chunks(f, dtype.itemsize * count, name))
             if whole_file is None:
                 # ACCESS_COPY (a private copy-on-write map): writable, so numba types the array
                 # as the ordinary one it compiled the kernels for; a write stays in this process
@@ -388,11 +447,11 @@ def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray]
             # a plain ndarray (numba sees an ndarray), whose base keeps the map open
             content[name] = np.frombuffer(whole_file, dtype=dtype, count=count,
                                           offset=offset).reshape(shape)
-    return content, h.hexdigest()
+    return content, (verified if h is None else h.hexdigest()), st
 
 
 def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
-                mapped: Iterable[str] = ()) -> dict[str, np.ndarray] | None:
+                mapped: Iterable[str] = (), remember: bool = True) -> dict[str, np.ndarray] | None:
     """Read a :func:`save_arrays` entry; None if it is absent or unusable.
 
     ``shapes`` names every array the caller will read with its expected shape (``()`` for a
@@ -405,6 +464,12 @@ def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
     renames a new file over it), so a mapping stays valid while other processes rebuild the
     entry; a file truncated in place under a mapping would raise SIGBUS on the next read of a
     lost page.
+
+    The checksum is computed at the first load of a file (reading it through: a model table
+    is over 100 MB) and, with ``remember``, recorded beside it (``<entry>.verified``, with the
+    file's identity: :func:`_file_identity`; only for a file last written more than
+    :data:`VERIFY_AGE` ago). A later load of the same, unchanged file trusts that record and
+    reads only what it does not map; a replaced or rewritten file is verified again.
     """
     path = os.fspath(path)
     if not os.path.exists(path):
@@ -412,17 +477,22 @@ def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
     try:
         # any exception while reading a cache file means a damaged file (zipfile, zlib,
         # pickle-free npy header parsing and OS errors all raise different types)
-        content, digest = _read_entry(path, mapped)
+        content, digest, st = _read_entry(path, mapped)
         reason = _check(content, shapes, digest)
     except Exception as exc:  # noqa: BLE001 - whatever a damaged file raises: rebuild it
         reason = f'{type(exc).__name__}: {exc}'.splitlines()[0]
     if reason is None:
+        identity = _file_identity(st)
+        # only a file last written VERIFY_AGE ago: a write into it after the record then has
+        # a later mtime even where the file system's clock is coarse (a few ms)
+        if (remember and time.time_ns() - st.st_mtime_ns > VERIFY_AGE * 1e9
+                and _verified_checksum(path, identity) is None):
+            _record_verified(path, identity, digest)
         return {k: content[k] for k in shapes}
     report_damaged(path, reason)
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
+    for name in (path, _verified_path(path)):
+        with contextlib.suppress(OSError):
+            os.unlink(name)
     return None
 
 
@@ -475,7 +545,7 @@ def unpack_entry(packed: str | os.PathLike, path: str | os.PathLike,
     try:
         with writing(tmp):
             _unpack(packed, tmp)
-            return load_arrays(tmp, shapes, mapped)
+            return load_arrays(tmp, shapes, mapped, remember=False)
     except (OSError, EOFError, lzma.LZMAError) as exc:
         report_damaged(packed, f'{type(exc).__name__}: {exc}')
         return None
