@@ -256,7 +256,7 @@ class BagWriter:
 class MessageIntake:
     """The recorder's readers, and the loop that takes what they hold; in place of an executor.
 
-    :meth:`add` a raw subscription with a callback ``write(data, info)`` (CDR bytes, the
+    :meth:`add` a raw subscription whose callback takes ``(data, info)`` (CDR bytes, the
     message info of ``take_message``: ``source_timestamp``, ``received_timestamp`` in ns).
     :meth:`spin_once` waits for any reader to hold a message, then takes every message of
     every ready reader. One wait set serves the whole recording; no task per message. This
@@ -269,34 +269,33 @@ class MessageIntake:
 
         self._rclpy = rclpy_implementation
         self._node = node
-        self._readers = []     # (subscription, write)
+        self._readers = []     # raw subscriptions with message-info callbacks
         self._wait_set = None
         self._handles = contextlib.ExitStack()
         self.lag = 0.0
 
-    def add(self, subscription, write) -> None:
-        """Take ``subscription``'s messages (raw, with their info) into ``write``."""
+    def add(self, subscription) -> None:
+        """Take ``subscription``'s messages (raw, with their info) into its callback."""
         self._handles.enter_context(subscription.handle)   # valid while the intake lives
-        self._readers.append((subscription, write))
+        self._readers.append(subscription)
         self._wait_set = None
 
-    def spin_once(self, timeout_sec: float) -> int:
-        """Wait up to ``timeout_sec`` for a message; take all there are; return their count."""
+    def spin_once(self, timeout_sec: float) -> None:
+        """Wait up to ``timeout_sec`` for a message; take all there are."""
         if not self._readers:
             time.sleep(timeout_sec)   # nothing to wait on yet (rcl refuses an empty wait set)
-            return 0
+            return
         if self._wait_set is None:
             self._wait_set = self._rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0,
                                                  self._node.context.handle)
         wait_set = self._wait_set
         wait_set.clear_entities()
-        for subscription, _ in self._readers:
+        for subscription in self._readers:
             wait_set.add_subscription(subscription.handle)
         wait_set.wait(round(timeout_sec * 1e9))
         ready = set(wait_set.get_ready_entities('subscription'))
-        taken = 0
         now = time.time_ns()
-        for subscription, write in self._readers:
+        for subscription in self._readers:
             handle = subscription.handle
             if handle.pointer not in ready:
                 continue
@@ -304,9 +303,7 @@ class MessageIntake:
                 data, info = message
                 sent = info.get('source_timestamp') or now
                 self.lag = max(self.lag, (now - sent) * 1e-9)
-                write(data, info)
-                taken += 1
-        return taken
+                subscription.callback(data, info)
 
     def close(self) -> None:
         """Release the subscriptions' handles (before the node is destroyed)."""
@@ -614,9 +611,9 @@ def _subscribe_all(node, intake, bag, topics, known, last_write):
             info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
             for info in node.get_publishers_info_by_topic(topic))
         sub_qos = COMMAND_RECORD_QOS if command or others_best_effort else STATE_RECORD_QOS
-        # the intake takes the messages (the subscription's own callback is never called)
+        # taken by the intake, which calls the callback (no executor spins this node)
         intake.add(node.create_subscription(_message_class(name), topic, callback,
-                                            sub_qos, raw=True), callback)
+                                            sub_qos, raw=True))
 
 
 def _record(node, intake, opts, bag_path, stop, on_bag):
