@@ -395,12 +395,12 @@ def _open_entry(path: str, random_access: bool):
 
 
 def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray], str,
-                                                            os.stat_result]:
-    """Arrays of the entry (those named in ``mapped`` memory-mapped), their checksum, its stat.
+                                                            os.stat_result, bool]:
+    """Arrays of the entry (those named in ``mapped`` memory-mapped), checksum, stat, recorded.
 
     The stat is that of the file read (:func:`_file_identity`). A file this process or an
-    earlier one verified already (:func:`_verified_checksum`) is not read through again: the
-    checksum returned is the one recorded when it was verified.
+    earlier one verified already (:func:`_verified_checksum`; ``recorded`` True) is not read
+    through again: the checksum returned is the one recorded when it was verified.
 
     A mapped array is checksummed by reading the file, not through its mapping, so that the
     process's resident set holds only the pages the simulation touches later (``ps -o rss``
@@ -447,7 +447,9 @@ def _read_entry(path: str, mapped: Iterable[str]) -> tuple[dict[str, np.ndarray]
             # a plain ndarray (numba sees an ndarray), whose base keeps the map open
             content[name] = np.frombuffer(whole_file, dtype=dtype, count=count,
                                           offset=offset).reshape(shape)
-    return content, (verified if h is None else h.hexdigest()), st
+    if h is None:
+        return content, verified, st, True
+    return content, h.hexdigest(), st, False
 
 
 def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
@@ -477,17 +479,15 @@ def load_arrays(path: str | os.PathLike, shapes: Mapping[str, tuple[int, ...]],
     try:
         # any exception while reading a cache file means a damaged file (zipfile, zlib,
         # pickle-free npy header parsing and OS errors all raise different types)
-        content, digest, st = _read_entry(path, mapped)
+        content, digest, st, recorded = _read_entry(path, mapped)
         reason = _check(content, shapes, digest)
     except Exception as exc:  # noqa: BLE001 - whatever a damaged file raises: rebuild it
         reason = f'{type(exc).__name__}: {exc}'.splitlines()[0]
     if reason is None:
-        identity = _file_identity(st)
         # only a file last written VERIFY_AGE ago: a write into it after the record then has
         # a later mtime even where the file system's clock is coarse (a few ms)
-        if (remember and time.time_ns() - st.st_mtime_ns > VERIFY_AGE * 1e9
-                and _verified_checksum(path, identity) is None):
-            _record_verified(path, identity, digest)
+        if remember and not recorded and time.time_ns() - st.st_mtime_ns > VERIFY_AGE * 1e9:
+            _record_verified(path, _file_identity(st), digest)
         return {k: content[k] for k in shapes}
     report_damaged(path, reason)
     for name in (path, _verified_path(path)):
