@@ -12,7 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from ..physics import model as mdl
+from ..physics.brake_actuator import S_AIR, S_PRESSURE
 from ..physics.errors import SimulationError
+from ..physics.speed_sensor import S_COUNT, S_OMEGA
 
 __all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'columns',
            'record_run', 'sample']
@@ -70,20 +73,36 @@ def columns(num_wheelsets: int) -> list[str]:
 
 
 def sample(sim) -> list[float]:
-    """Return one row of :func:`columns` for the current state of ``sim``."""
+    """Return one row of :func:`columns` for the current state of ``sim``.
+
+    The numbers of the :attr:`~.physics.simulation.Simulation.wheelsets` snapshots (a test
+    holds the two equal), read from the state arrays as Python floats in one call per array:
+    a snapshot object per wheelset costs as much as two or three steps, and a record samples
+    every few steps.
+    """
+    nw = sim.num_wheelsets
+    q, u, out = sim.state.q.tolist(), sim.state.u.tolist(), sim.state.out.tolist()
+    plant = sim.plant.data
+    pressure, air = plant.AS[:, S_PRESSURE].tolist(), plant.AS[:, S_AIR].tolist()
+    omega, count = plant.SS[:, S_OMEGA].tolist(), plant.SS[:, S_COUNT].tolist()
+    P, x0 = sim.model.P, sim.x0.tolist()
+    slip_skid = sim.params['skid_slip_threshold']
+    v_skid = sim.params['adhesion.reference_speed_min']
     row = [sim.time]
-    wheelsets = sim.wheelsets     # one snapshot of each (each costs as much as 2-3 steps)
-    for ws in wheelsets:
-        row += [ws.speed, ws.angular_velocity, ws.lateral_displacement, ws.yaw,
-                ws.brake_torque, sum(ws.longitudinal_creep_forces), int(ws.skid),
-                ws.distance, ws.slip_ratio, *ws.normal_loads, *ws.flange_forces]
+    for i in range(nw):
+        b, o = mdl.NQB * i, out[i]
+        V, x = u[b + mdl.IX], q[b + mdl.IX]
+        slip = o[mdl.O_SLIP]
+        row += [V, u[b + mdl.ISPIN], float(q[b + mdl.IY] - mdl.track_shift(x, P)[0]),
+                q[b + mdl.IYAW], o[mdl.O_TB], o[mdl.O_FX] + o[mdl.O_FX + 1],
+                int(slip > slip_skid and V > v_skid), float(x - x0[i]), slip,
+                o[mdl.O_N], o[mdl.O_N + 1], o[mdl.O_NF], o[mdl.O_NF + 1]]
     _, frame_velocity = sim.frame_state()
     row += [sim.frame_lateral_displacement(), float(frame_velocity[0])]
-    for ws in wheelsets:
-        row += [ws.brake_cylinder_pressure, ws.brake_air_used, ws.sensor_angular_velocity,
-                ws.sensor_pulse_count]
-    for ws in wheelsets:
-        row += list(ws.friction_coefficients)
+    for i in range(nw):
+        row += [pressure[i], air[i], omega[i], int(count[i])]
+    for i in range(nw):
+        row += [out[i][mdl.O_MU], out[i][mdl.O_MU + 1]]
     return row
 
 

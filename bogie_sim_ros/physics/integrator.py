@@ -111,17 +111,24 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
     nw = Bq.shape[0]
     n = Bq.shape[1]
     for i in range(nw):
+        # Bq is sparse (a brake acts on its wheelset's spin and its frame's pitch): the sums
+        # run over its nonzero entries only, in the same order (a zero term adds nothing)
         s = 0.0
+        for k in range(nw):
+            W[i, k] = 0.0
         for j in range(n):
-            s += Bq[i, j] * (u[j] + h * acc_cols[j, 0])
+            b = Bq[i, j]
+            if b == 0.0:
+                continue
+            s += b * (u[j] + h * acc_cols[j, 0])
+            for k in range(nw):
+                W[i, k] += b * acc_cols[j, 1 + k]
         bvec[i] = s
         tau[i] = 0.0
         for k in range(nw):
-            s = 0.0
-            for j in range(n):
-                s += Bq[i, j] * acc_cols[j, 1 + k]
-            W[i, k] = h * s
+            W[i, k] = h * W[i, k]
     for _ in range(BRAKE_SWEEPS):
+        changed = False
         for i in range(nw):
             limit = brake_torque[i]
             if limit <= 0.0:
@@ -131,8 +138,11 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
             for k in range(nw):
                 if k != i:
                     s += W[i, k] * tau[k]
-            tau[i] = min(limit, max(-limit, -s / W[i, i]))
-        if nw == 1:
+            t_new = min(limit, max(-limit, -s / W[i, i]))
+            changed = changed or t_new != tau[i]
+            tau[i] = t_new
+        # a sweep that changes nothing is the fixed point: further sweeps repeat it
+        if nw == 1 or not changed:
             break
 
 
@@ -181,6 +191,33 @@ def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
                 for j in range(o, o + NQB):
                     acc += C[r, j] * X[j, c]
                 L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
+    return True
+
+
+@njit
+def _schur_solve(model, S, L):
+    """Solve ``S lambda = L`` in place (L becomes lambda), body by body where S allows it.
+
+    S is block diagonal, one block per body over its constraint rows
+    (:func:`_body_blocks_and_schur`). Where every body's rows are consecutive, each block is
+    solved alone: the same elimination as on the whole of S, whose other rows and columns
+    are zeros that the whole solve passes over (no pivot among them, no multiple of them
+    added). Otherwise (a body with contact rows and a fixed-pitch row) S is solved whole.
+    Returns False on a singular block.
+    """
+    nb = model.body_mass.shape[0]
+    for b in range(nb):
+        rc, rp = body_constraint_rows(model, b)
+        if rc >= 0 and rp >= 0 and rp != rc + 2:
+            return gauss_solve(S, L)
+    for b in range(nb):
+        rc, rp = body_constraint_rows(model, b)
+        r0 = rc if rc >= 0 else rp
+        if r0 < 0:
+            continue
+        r1 = rp + 1 if rp >= 0 else rc + 2
+        if not gauss_solve(S[r0:r1, r0:r1], L[r0:r1, :]):
+            return False
     return True
 
 
@@ -268,7 +305,7 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):
     X, L, acc_cols = work.X, work.lam, work.acc
     if not _body_blocks_and_schur(h, model, work, D, Q, u, nr):
         return ST_NONFINITE
-    if not gauss_solve(work.schur, L):
+    if not _schur_solve(model, work.schur, L):
         return ST_NONFINITE
     _accelerations(model, X, L, nr, acc_cols)
     tau = work.tau
@@ -370,11 +407,13 @@ def _creep_limited_update(h, model, commands, state, work, scratch, project):
         trial.out[:] = start.out
         assemble(model, commands, trial, scratch)
         # forces of the start of the step with the creep term -D_0 u_0 swapped for -D_k u_0
-        # (the solve then applies -D_k u_new)
+        # (the solve then applies -D_k u_new); D is block diagonal by body
+        # (:func:`_velocity_update`): each row's sum runs over its body's block
         D_k, D_0, Q_0, u_0 = scratch.D, work.D, work.Q, start.u
         for r_ in range(n):
             acc = Q_0[r_]
-            for c_ in range(n):
+            o = NQB * (r_ // NQB)
+            for c_ in range(o, o + NQB):
                 acc -= (D_k[r_, c_] - D_0[r_, c_]) * u_0[c_]
             Q2[r_] = acc
         state.q[:] = start.q
@@ -565,6 +604,20 @@ def _any_load_negative(loads):
     return False
 
 
+def _compiled_entry(dispatcher, args):
+    """Return the compiled entry point of ``dispatcher`` for the types of ``args``.
+
+    Calling it skips the dispatcher's type resolution of every argument (a microsecond a
+    call, per step of the real-time node); the bound arrays keep their types. The dispatcher
+    itself where there is no compiled overload for those types (numba disabled).
+    """
+    if not JIT_ENABLED:
+        return dispatcher
+    types = tuple(dispatcher.typeof_pyval(a) for a in args)
+    compiled = dispatcher.overloads.get(types)
+    return dispatcher if compiled is None else compiled.entry_point
+
+
 class _Base:
     """What both steppers share: the model, the work storage, the plant, a step counter."""
 
@@ -607,19 +660,25 @@ class FixedStepIntegrator(_Base):
         super().__init__(model, plant)
         self.dt = float(dt)
         self.order = int(order)
-        self._bound = None      # (state, commands, adhesion, their StepArgs)
+        self._bound = None      # [state, commands, adhesion, their StepArgs, loop to call]
 
     def run(self, state, commands, nsteps, time, adhesion, lift_in=0, lift_stride=0):
         """Advance by ``nsteps`` steps in one compiled loop (:func:`run_steps`).
 
         The arrays are bound once per (state, commands, adhesion): the bundles are immutable,
-        so the same objects hold the same arrays. Returns (steps done, status).
+        so the same objects hold the same arrays; after the first call the loop is called
+        through its compiled entry point (:func:`_compiled_entry`). Returns (steps done,
+        status).
         """
         b = self._bound
         if b is None or b[0] is not state or b[1] is not commands or b[2] is not adhesion:
-            b = self._bound = (state, commands, adhesion, self.bind(state, commands, adhesion))
-        done, st = run_steps(int(nsteps), self.order, self.dt, b[3], float(time), int(lift_in),
-                             int(lift_stride))
+            b = self._bound = [state, commands, adhesion, self.bind(state, commands, adhesion),
+                               run_steps]
+        call = (int(nsteps), self.order, self.dt, b[3], float(time), int(lift_in),
+                int(lift_stride))
+        done, st = b[4](*call)
+        if b[4] is run_steps:
+            b[4] = _compiled_entry(run_steps, call)
         self.nstep += done
         return done, st
 
