@@ -258,12 +258,18 @@ def test_campaign_same_json_on_one_and_two_jobs(campaign_one_job, tmp_path, caps
 def test_campaign_same_json_on_a_dask_cluster(campaign_one_job, tmp_path, capsys):
     """The same campaign on a Dask LocalCluster gives the same JSON again.
 
-    Two worker processes, as a real cluster (the tasks and results are pickled): the same JSON
-    again.
+    Two worker processes, as a real cluster (the tasks and results are pickled), started with
+    the package's preload: each holds the compiled step loop before any run (dask_preload),
+    and the JSON is the same again.
     """
     distributed = pytest.importorskip('distributed')
+    from bogie_sim_ros.wsp import dask_preload
+
     with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None,
+                                  preload=['bogie_sim_ros.wsp.dask_preload']) as cluster:
+        with distributed.Client(cluster) as client:
+            assert list(client.run(dask_preload.kernels_loaded).values()) == [True, True]
         path = tmp_path / 'd.json'
         status, _, err = run_wsp_cli([*CAMPAIGN, '--scheduler', cluster.scheduler_address,
                                    '--json', str(path)], capsys)
