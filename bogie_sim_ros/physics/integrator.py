@@ -46,6 +46,7 @@ from .model import (
     ST_TABLE_RANGE,
     assemble,
     body_constraint_rows,
+    constraint_block_solve,
     copy_state,
     copy_state_into,
     loads_from_multipliers,
@@ -195,33 +196,6 @@ def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
 
 
 @njit
-def _schur_solve(model, S, L):
-    """Solve ``S lambda = L`` in place (L becomes lambda), body by body where S allows it.
-
-    S is block diagonal, one block per body over its constraint rows
-    (:func:`_body_blocks_and_schur`). Where every body's rows are consecutive, each block is
-    solved alone: the same elimination as on the whole of S, whose other rows and columns
-    are zeros that the whole solve passes over (no pivot among them, no multiple of them
-    added). Otherwise (a body with contact rows and a fixed-pitch row) S is solved whole.
-    Returns False on a singular block.
-    """
-    nb = model.body_mass.shape[0]
-    for b in range(nb):
-        rc, rp = body_constraint_rows(model, b)
-        if rc >= 0 and rp >= 0 and rp != rc + 2:
-            return gauss_solve(S, L)
-    for b in range(nb):
-        rc, rp = body_constraint_rows(model, b)
-        r0 = rc if rc >= 0 else rp
-        if r0 < 0:
-            continue
-        r1 = rp + 1 if rp >= 0 else rc + 2
-        if not gauss_solve(S[r0:r1, r0:r1], L[r0:r1, :]):
-            return False
-    return True
-
-
-@njit
 def _accelerations(model, X, L, nr, acc_cols):
     """Fill ``acc_cols`` with the accelerations per right-hand side, ``a = X_rhs - X_C lambda``.
 
@@ -305,7 +279,7 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):
     X, L, acc_cols = work.X, work.lam, work.acc
     if not _body_blocks_and_schur(h, model, work, D, Q, u, nr):
         return ST_NONFINITE
-    if not _schur_solve(model, work.schur, L):
+    if not constraint_block_solve(model, work.schur, L):
         return ST_NONFINITE
     _accelerations(model, X, L, nr, acc_cols)
     tau = work.tau

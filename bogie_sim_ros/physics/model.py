@@ -45,6 +45,7 @@ import numpy as np
 from .constants import GRAVITY
 from .model_assembly import (
     assemble,
+    constraint_block_solve,
     copy_state,
     copy_state_into,
     normal_loads_from_multipliers,
@@ -217,6 +218,7 @@ __all__ = [
     'body_rotation',
     'brake_generalised_force',
     'choose_dependent_coordinates',
+    'constraint_block_solve',
     'constraint_rows',
     'copy_state',
     'copy_state_into',

@@ -216,6 +216,35 @@ def normal_loads_from_multipliers(q, model, lam, tread_normal_loads):
 
 
 @njit
+def constraint_block_solve(model, S, L):
+    """Solve ``S lambda = L`` in place (L becomes lambda), body by body where S allows it.
+
+    S is a matrix over the constraint rows ``C_q A^-1 C_q^T`` with A block diagonal by body
+    and each constraint acting within one body (:func:`body_constraint_rows`): S is block
+    diagonal, one block per body over its rows (the integrator's Schur complement, the
+    projection's ``C_q M^-1 C_q^T``). Where every body's rows are consecutive, each block is
+    solved alone: the same elimination as on the whole of S, whose other rows and columns
+    are zeros that the whole solve passes over (no pivot among them, no multiple of them
+    added). Otherwise (a body with contact rows and a fixed-pitch row) S is solved whole.
+    Returns False on a singular block.
+    """
+    nb = model.body_mass.shape[0]
+    for b in range(nb):
+        rc, rp = body_constraint_rows(model, b)
+        if rc >= 0 and rp >= 0 and rp != rc + 2:
+            return gauss_solve(S, L)
+    for b in range(nb):
+        rc, rp = body_constraint_rows(model, b)
+        r0 = rc if rc >= 0 else rp
+        if r0 < 0:
+            continue
+        r1 = rp + 1 if rp >= 0 else rc + 2
+        if not gauss_solve(S[r0:r1, r0:r1], L[r0:r1, :]):
+            return False
+    return True
+
+
+@njit
 def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: positions and velocities
     """Put the state back on the constraints after a step (coordinate partitioning).
 
@@ -290,7 +319,7 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
                 for j in range(o, o + NQB):
                     acc += C[r_, j] * X[j, t2]
                 S[r_, nth_row(t2, rc, rp)] = acc
-    if gauss_solve(S, mu):
+    if constraint_block_solve(model, S, mu):
         for b in range(nb):
             rc, rp = body_constraint_rows(model, b)
             cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
