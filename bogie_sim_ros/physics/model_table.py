@@ -14,6 +14,7 @@ the lateral curvature sum is limited to ``B >= CONFORMAL_RATIO * A`` (an elongat
 a/b = 1/20 ... 20 within the extrapolated Kalker table) - a documented approximation of the
 non-Hertzian contact.
 """
+import functools
 import hashlib
 import os
 
@@ -225,8 +226,19 @@ def _cache_key(params, grid):
         if os.path.isfile(str(params[key])):
             with open(params[key], 'rb') as f:
                 h.update(f.read())
-    h.update(source_digest(__name__, data=[_DATA_DIR]).encode())
+    h.update(_code_digest().encode())
     return h.hexdigest()[:24]
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest():
+    """Return the source digest of the table's code and the shipped profile data, once a process.
+
+    Hashing the files takes tens of ms, at every Simulation built; the code that runs is the
+    one imported, so the files read once give its key (and a file edited later would not
+    change what runs).
+    """
+    return source_digest(__name__, data=[_DATA_DIR])
 
 
 def _geometry_table(params, what, grid):
