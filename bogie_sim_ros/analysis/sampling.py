@@ -15,6 +15,7 @@ from collections.abc import Callable
 from ..physics import model as mdl
 from ..physics.brake_actuator import S_AIR, S_PRESSURE
 from ..physics.errors import SimulationError
+from ..physics.simulation_state import is_skid, track_lateral_displacement
 from ..physics.speed_sensor import S_COUNT, S_OMEGA
 
 __all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'columns',
@@ -85,17 +86,15 @@ def sample(sim) -> list[float]:
     plant = sim.plant.data
     pressure, air = plant.AS[:, S_PRESSURE].tolist(), plant.AS[:, S_AIR].tolist()
     omega, count = plant.SS[:, S_OMEGA].tolist(), plant.SS[:, S_COUNT].tolist()
-    P, x0 = sim.model.P, sim.x0.tolist()
-    slip_skid = sim.params['skid_slip_threshold']
-    v_skid = sim.params['adhesion.reference_speed_min']
+    P, x0, params = sim.model.P, sim.x0.tolist(), sim.params
     row = [sim.time]
     for i in range(nw):
         b, o = mdl.NQB * i, out[i]
         V, x = u[b + mdl.IX], q[b + mdl.IX]
         slip = o[mdl.O_SLIP]
-        row += [V, u[b + mdl.ISPIN], float(q[b + mdl.IY] - mdl.track_shift(x, P)[0]),
+        row += [V, u[b + mdl.ISPIN], track_lateral_displacement(q[b + mdl.IY], x, P),
                 q[b + mdl.IYAW], o[mdl.O_TB], o[mdl.O_FX] + o[mdl.O_FX + 1],
-                int(slip > slip_skid and V > v_skid), float(x - x0[i]), slip,
+                int(is_skid(slip, V, params)), float(x - x0[i]), slip,
                 o[mdl.O_N], o[mdl.O_N + 1], o[mdl.O_NF], o[mdl.O_NF + 1]]
     _, frame_velocity = sim.frame_state()
     row += [sim.frame_lateral_displacement(), float(frame_velocity[0])]

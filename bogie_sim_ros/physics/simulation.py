@@ -25,7 +25,7 @@ from .model_table import table_bounds
 from .params import load_params_file, resolve_params, validate_value
 from .plant import Plant
 from .simulation_commands import CommandSetters
-from .simulation_state import BodyState, StateAccess, WheelsetState
+from .simulation_state import BodyState, StateAccess, WheelsetState, track_lateral_displacement
 from .stability import check_fixed_step
 
 __all__ = ['BodyState', 'Model', 'Simulation', 'WheelsetState']
@@ -192,8 +192,8 @@ class Simulation(CommandSetters, StateAccess):
         worst = None
         for i in range(self.num_wheelsets):
             b = mdl.NQB * i
-            y = float(self.state.q[b + mdl.IY]
-                      - mdl.track_shift(self.state.q[b + mdl.IX], self.model.P)[0])
+            y = track_lateral_displacement(self.state.q[b + mdl.IY], self.state.q[b + mdl.IX],
+                                           self.model.P)
             yaw = float(self.state.q[b + mdl.IYAW])
             reach = max(abs(y) / y_max, abs(yaw) / yaw_max)
             if not (worst is not None and worst[0] >= reach):   # NaN counts as worst

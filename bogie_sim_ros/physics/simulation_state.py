@@ -11,7 +11,7 @@ import numpy as np
 
 from . import model as mdl
 
-__all__ = ['BodyState', 'StateAccess', 'WheelsetState']
+__all__ = ['BodyState', 'StateAccess', 'WheelsetState', 'is_skid', 'track_lateral_displacement']
 
 
 @dataclass
@@ -70,6 +70,25 @@ class BodyState:
     angular_rates: tuple
 
 
+def track_lateral_displacement(y, x, P):
+    """Return a body's lateral displacement (m) from the track centreline at travel position x.
+
+    ``y``: its lateral coordinate, m; ``P``: the model's scalar constants (the centreline's
+    shift, ``model.track_shift``). What the lateral_displacement topic and CSV column give.
+    """
+    return float(y - mdl.track_shift(x, P)[0])
+
+
+def is_skid(slip_ratio, speed, params):
+    """Return True if a wheelset skids (the ``skid`` of its state).
+
+    Its slip ratio is above ``skid_slip_threshold`` while its speed (m/s) is above
+    ``adhesion.reference_speed_min``: below that speed the slip ratio says nothing.
+    """
+    return bool(slip_ratio > params['skid_slip_threshold']
+                and speed > params['adhesion.reference_speed_min'])
+
+
 class StateAccess:
     """Snapshots of the state of :class:`~.simulation.Simulation` (a mixin).
 
@@ -123,7 +142,7 @@ class StateAccess:
             angular_velocity=u[mdl.ISPIN],
             # from the (possibly shifted) track centreline, as the lateral_displacement topic
             # and CSV column define it
-            lateral_displacement=float(q[mdl.IY] - mdl.track_shift(q[mdl.IX], self.model.P)[0]),
+            lateral_displacement=track_lateral_displacement(q[mdl.IY], q[mdl.IX], self.model.P),
             yaw=q[mdl.IYAW],
             distance=float(q[mdl.IX] - self.x0[i]),
             position=tuple(q[0:3]),
@@ -146,8 +165,7 @@ class StateAccess:
             brake_torque_command=float(self.commands.brake_torque[i]),
             traction_torque=float(self._traction[i]),
             slip_ratio=slip,
-            skid=bool(slip > self.params['skid_slip_threshold']
-                      and V > self.params['adhesion.reference_speed_min']),
+            skid=is_skid(slip, V, self.params),
             friction_coefficients=pair(mdl.O_MU),
             frictional_power=pair(mdl.O_POWER),
             contact_track_x=(o[mdl.O_TRACK_X] - x_origin, o[mdl.O_TRACK_X + 1] - x_origin),
@@ -192,7 +210,7 @@ class StateAccess:
         The frame is the sprung mass; the car body of the four-axle vehicle.
         """
         q, _ = self.frame_state()
-        return float(q[mdl.IY] - mdl.track_shift(q[mdl.IX], self.model.P)[0])
+        return track_lateral_displacement(q[mdl.IY], q[mdl.IX], self.model.P)
 
     def frame_state(self):
         """Return the position and velocity of the frame: (q[6], u[6]).
