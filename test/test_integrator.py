@@ -1,13 +1,13 @@
 """Step kernels and steppers (integrator.py).
 
 The block solve against a dense solve, the brake as a friction torque, the adaptive stepper against
-the fixed step, the small dense solver.
+the fixed step, the small dense solver (whole, and on a block of larger arrays).
 """
 import numpy as np
 
 from bogie_sim_ros.physics import integrator
 from bogie_sim_ros.physics import model as mdl
-from bogie_sim_ros.physics.linalg import gauss_solve
+from bogie_sim_ros.physics.linalg import gauss_solve, solve_block
 from bogie_sim_ros.physics.simulation import Simulation
 
 
@@ -28,6 +28,31 @@ def test_gauss_solve_equals_numpy():
 def test_gauss_solve_reports_a_singular_system():
     A = np.zeros((3, 3))
     assert not gauss_solve(A, np.ones((3, 1)))
+
+
+def test_solve_block_solves_the_addressed_block_only():
+    """``solve_block`` on a block of larger arrays: the block's solution, the rest untouched.
+
+    The block of A at rows/columns 4-9, the right-hand sides at rows 6-11 of B, their first 3
+    columns (the step's body blocks in the columns of X); exactly :func:`gauss_solve` on
+    copies of the blocks (the same elimination), and LAPACK's solution to round-off.
+    """
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(12, 12)) + 3.0 * np.eye(12)
+    B = rng.normal(size=(14, 5))
+    A0, B0 = A.copy(), B.copy()
+    assert solve_block(A, 4, B, 6, 6, 3)
+    blk, rhs = A0[4:10, 4:10].copy(), B0[6:12, :3].copy()
+    assert gauss_solve(blk, rhs)
+    np.testing.assert_array_equal(B[6:12, :3], rhs)
+    np.testing.assert_allclose(rhs, np.linalg.solve(A0[4:10, 4:10], B0[6:12, :3]), rtol=1e-10,
+                               atol=1e-12)
+    untouched = np.ones_like(B, dtype=bool)
+    untouched[6:12, :3] = False
+    np.testing.assert_array_equal(B[untouched], B0[untouched])
+    outside = np.ones_like(A, dtype=bool)
+    outside[4:10, 4:10] = False
+    np.testing.assert_array_equal(A[outside], A0[outside])
 
 
 def test_block_solve_equals_dense_augmented_solve():

@@ -19,14 +19,15 @@ def sim():
 
 
 def _rot_kinetic_energy(angles, rates, inertia):
-    R = np.empty((3, 3))
-    Rzx = np.empty((3, 3))
-    E = np.empty((3, 3))
-    Gb = np.empty((3, 3))
-    gdr = np.empty(3)
-    mdl.body_rotation(angles[0], angles[1], angles[2], R, Rzx, E, Gb, gdr, rates)
-    w = Gb @ rates
-    return 0.5 * w @ (inertia * w), R, E, Gb, gdr
+    R = np.empty((1, 3, 3))
+    Rzx = np.empty((1, 3, 3))
+    E = np.empty((1, 3, 3))
+    Gb = np.empty((1, 3, 3))
+    gdr = np.empty((1, 3))
+    mdl.body_rotation(angles[0], angles[1], angles[2], rates[0], rates[1], rates[2], R, Rzx, E,
+                      Gb, gdr, 0)
+    w = Gb[0] @ rates
+    return 0.5 * w @ (inertia * w), R[0], E[0], Gb[0], gdr[0]
 
 
 def test_angular_velocity_maps_agree():

@@ -91,16 +91,15 @@ def _loop_contacts(n, model, commands, state, work):
     for _ in range(n):
         for i in range(nw):
             mdl.brake_generalised_force(i, model, work)
-            mdl.wheelset_contacts(i, model, state.q, state.u, state.tread_normal_loads,
-                                  commands.friction_coefficient, commands.falling_friction,
-                                  work, state.out)
+        mdl.wheelset_contacts(model, state.q, state.u, state.tread_normal_loads,
+                              commands.friction_coefficient, commands.falling_friction, work,
+                              state.out)
 
 
 @njit
 def _loop_springs(n, model, state, work):
     for _ in range(n):
-        for k in range(model.spring_body.shape[0]):
-            mdl.spring_damper(k, model, state.q, state.u, work)
+        mdl.spring_forces(model, state.q, state.u, work)
 
 
 @njit

@@ -27,7 +27,7 @@ import numpy as np
 from ._jit import JIT_ENABLED, njit
 from .adhesion import adhesion_after_step, adhesion_before_step
 from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
-from .linalg import gauss_solve
+from .linalg import solve_block
 from .model import (
     ISPIN,
     IX,
@@ -47,8 +47,10 @@ from .model import (
     assemble,
     body_constraint_rows,
     constraint_block_solve,
+    copy_matrix,
     copy_state,
     copy_state_into,
+    copy_vector,
     loads_from_multipliers,
     nth_row,
     outside_table,
@@ -160,12 +162,13 @@ def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
     X, blk, S, L = work.X, work.blk, work.schur, work.lam
     nw = Bq.shape[0]
     m = C.shape[0]
+    pitch_fixed = model.body_pitch_fixed
     for r in range(m):
         for c in range(m):
             S[r, c] = 0.0
     for b in range(model.body_mass.shape[0]):
         o = NQB * b
-        rc, rp = body_constraint_rows(model, b)
+        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
         for i in range(NQB):
             ku = 0.0
@@ -177,7 +180,7 @@ def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
                 X[o + i, 1 + k] = Bq[k, o + i]
             for t in range(cnt):
                 X[o + i, nr + t] = C[nth_row(t, rc, rp), o + i]
-        if not gauss_solve(blk, X[o:o + NQB, 0:nr + cnt]):
+        if not solve_block(blk, 0, X, o, NQB, nr + cnt):
             return False
         # this body's rows of the Schur complement S lambda = C X_rhs - [Q_d, 0...]
         for t in range(cnt):
@@ -201,9 +204,10 @@ def _accelerations(model, X, L, nr, acc_cols):
 
     Body by body: :func:`_body_blocks_and_schur` gave X, the Schur solve lambda in L.
     """
+    nw, pitch_fixed = model.wheelset_parent.shape[0], model.body_pitch_fixed
     for b in range(model.body_mass.shape[0]):
         o = NQB * b
-        rc, rp = body_constraint_rows(model, b)
+        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
         for j in range(o, o + NQB):
             for c in range(nr):
@@ -373,12 +377,12 @@ def _creep_limited_update(h, model, commands, state, work, scratch, project):
     trial = trial_state(scratch)
     copy_state_into(start, trial)
     u_k = scratch.uk
-    u_k[:] = state.u
+    copy_vector(state.u, u_k)
     for _ in range(SECANT_ITERATIONS):
-        trial.q[:] = start.q
-        trial.u[:] = u_k
-        trial.tread_normal_loads[:] = start.tread_normal_loads
-        trial.out[:] = start.out
+        copy_vector(start.q, trial.q)
+        copy_vector(u_k, trial.u)
+        copy_matrix(start.tread_normal_loads, trial.tread_normal_loads)
+        copy_matrix(start.out, trial.out)
         assemble(model, commands, trial, scratch)
         # forces of the start of the step with the creep term -D_0 u_0 swapped for -D_k u_0
         # (the solve then applies -D_k u_new); D is block diagonal by body
@@ -390,10 +394,10 @@ def _creep_limited_update(h, model, commands, state, work, scratch, project):
             for c_ in range(o, o + NQB):
                 acc -= (D_k[r_, c_] - D_0[r_, c_]) * u_0[c_]
             Q2[r_] = acc
-        state.q[:] = start.q
-        state.u[:] = start.u
-        state.tread_normal_loads[:] = start.tread_normal_loads
-        state.out[:] = trial.out       # the contacts' outputs at u_k: the forces applied
+        copy_vector(start.q, state.q)
+        copy_vector(start.u, state.u)
+        copy_matrix(start.tread_normal_loads, state.tread_normal_loads)
+        copy_matrix(trial.out, state.out)       # the contacts' outputs at u_k: the forces applied
         st = _velocity_update(h, model, commands, state, work, scratch.D, Q2, project)
         if st == ST_NONFINITE:
             return st
@@ -536,17 +540,23 @@ def run_steps(nsteps, order, h, args, time, lift_in, lift_stride):
     """
     model, commands, state = args.model, args.commands, args.state
     work, scratch, plant, adhesion = args.work, args.scratch, args.plant, args.adhesion
+    # the arrays the hooks take, read once (the bundles' fields and the column views of
+    # state.out are the same arrays at every step)
+    q, u, loads = state.q, state.u, state.tread_normal_loads
+    brake_torque, mu, falling = (commands.brake_torque, commands.friction_coefficient,
+                                 commands.falling_friction)
+    track_x = state.out[:, O_TRACK_X:O_TRACK_X + 2]
+    power = state.out[:, O_POWER:O_POWER + 2]
     status = ST_OK
     done = 0
     for _ in range(nsteps):
         # --- before the step -------------------------------------------------------------
         # brake actuator (brake_actuator.py): advance the actuator by h and write the
         #   torque it applies into commands.brake_torque[i] (N m, a friction-torque limit).
-        plant_before_step(h, plant, state.u, state.q, commands.brake_torque)
+        plant_before_step(h, plant, u, q, brake_torque)
         # adhesion (adhesion.py): friction coefficient per contact at the contacts'
         #   track x (state.out[:, O_TRACK_X]) into commands.friction_coefficient[i, side].
-        adhesion_before_step(adhesion, state.out[:, O_TRACK_X:O_TRACK_X + 2], time + done * h,
-                             commands.friction_coefficient, commands.falling_friction)
+        adhesion_before_step(adhesion, track_x, time + done * h, mu, falling)
         if order == 2:
             status = extrapolated_step(h, model, commands, state, work, scratch)
         else:
@@ -555,16 +565,15 @@ def run_steps(nsteps, order, h, args, time, lift_in, lift_stride):
         # --- after the step --------------------------------------------------------------
         # adhesion: deposit the step's frictional energy, state.out[:, O_POWER] * h (J)
         #   per contact, at state.out[:, O_TRACK_X] (rail cleaning).
-        adhesion_after_step(adhesion, state.out[:, O_TRACK_X:O_TRACK_X + 2],
-                            state.out[:, O_POWER:O_POWER + 2], h)
+        adhesion_after_step(adhesion, track_x, power, h)
         # speed sensor (speed_sensor.py): tooth-wheel edges from the spin angle
         #   state.q[NQB * i + ISPIN] over the step, samples due by time + h.
-        plant_after_step(h, plant, state.q)
+        plant_after_step(h, plant, q)
         if status != ST_OK:
             break
         if lift_stride > 0 and done == lift_in:
             lift_in += lift_stride
-            if _any_load_negative(state.tread_normal_loads):
+            if _any_load_negative(loads):
                 break
     return done, status
 

@@ -27,10 +27,10 @@ that the numba kernels take as one argument):
   to ground;
 * a loop over wheelsets: the constraint rows (:func:`wheelset_constraints`), the normal-load map
   (:func:`normal_load_map`), the brake/traction generalised force with its reaction on the
-  parent body (:func:`brake_generalised_force`), the flange and the creep contacts
-  (:func:`wheelset_contacts`);
+  parent body (:func:`brake_generalised_force`);
+* a loop over wheelsets' contacts: the flange and the creep contacts (:func:`wheelset_contacts`);
 * a loop over spring-damper elements between two bodies at attachment points
-  (:func:`spring_damper`).
+  (:func:`spring_forces`).
 
 :func:`assemble` calls them in that order. The pieces live in modules of one job each:
 :mod:`.model_layout` (array layouts and bundles), :mod:`.model_bodies` (kinematics, inertia,
@@ -46,12 +46,14 @@ from .constants import GRAVITY
 from .model_assembly import (
     assemble,
     constraint_block_solve,
+    copy_matrix,
     copy_state,
     copy_state_into,
+    copy_vector,
     normal_loads_from_multipliers,
     outside_table,
     project_dependent,
-    spring_damper,
+    spring_forces,
     spring_state,
     start_state,
     trial_state,
@@ -220,8 +222,10 @@ __all__ = [
     'choose_dependent_coordinates',
     'constraint_block_solve',
     'constraint_rows',
+    'copy_matrix',
     'copy_state',
     'copy_state_into',
+    'copy_vector',
     'creep_contact',
     'cross3',
     'flange_contact',
@@ -234,7 +238,7 @@ __all__ = [
     'point_jacobian',
     'project_dependent',
     'scalar_constants',
-    'spring_damper',
+    'spring_forces',
     'spring_state',
     'start_state',
     'table_interp',
@@ -372,7 +376,8 @@ class Model:
         d.spring_offset[:] = 0.0
         pa, pb, defl, rate = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
         for k in range(d.spring_body.shape[0]):
-            spring_state(k, d, q, u, work.Ra, work.omega_a, pa, pb, defl, rate)
+            spring_state(k, d.spring_body, d.spring_point, d.spring_offset, q, u, work.Ra,
+                         work.omega_a, pa, pb, defl, rate)
             d.spring_offset[k] = defl
         loads = np.full((nw, 2), float(np.sum(d.body_mass)) * GRAVITY / (2 * nw))
         return State(q, u, loads, np.zeros((nw, O_SIZE)))

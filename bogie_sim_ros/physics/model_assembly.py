@@ -1,6 +1,6 @@
 """The assembly of Eq. (4) and the projection onto the constraints.
 
-The spring-dampers between bodies (:func:`spring_damper`), :func:`assemble` (bodies,
+The spring-dampers between bodies (:func:`spring_forces`), :func:`assemble` (bodies,
 wheelsets, springs in that order), the dependent coordinates' projection
 (:func:`project_dependent`) and the normal loads from the constraint multipliers.
 """
@@ -8,7 +8,7 @@ wheelsets, springs in that order), the dependent coordinates' projection
 import numpy as np
 
 from ._jit import njit
-from .linalg import gauss_solve
+from .linalg import gauss_solve, solve_block
 from .model_bodies import (
     add_point_force,
     body_constraint_rows,
@@ -51,38 +51,39 @@ from .model_table import (
 
 
 @njit(inline='always')
-def spring_state(k, model, q, u, Ra, omega_a, pa, pb, deflection, rate):
+def spring_state(k, spring_body, spring_point, spring_offset, q, u, Ra, omega_a, pa, pb,
+                 deflection, rate):
     """Attachment points, deflection and deflection rate of spring-damper element k.
 
     The element joins the point ``pa = Ra[a] point_a`` of body a to ``pb = Ra[b] point_b`` of
     body b (offsets in track axes, m); ``deflection = (x_b + pb) - (x_a + pa) - offset`` (m)
     and ``rate`` its time derivative (m/s), the points moving with ``omega_a``. The force on a
     is ``K deflection + C rate - preload e_z`` (on b the opposite): ``d(deflection)/dx_a = -1``
-    gives the potential ``1/2 sum K_j d_j^2 - preload d_z``.
+    gives the potential ``1/2 sum K_j d_j^2 - preload d_z``. ``spring_body``,
+    ``spring_point``, ``spring_offset``: the model's (ModelData) fields of those names.
     """
-    a = model.spring_body[k, 0]
-    b = model.spring_body[k, 1]
-    point, offset = model.spring_point, model.spring_offset
+    a = spring_body[k, 0]
+    b = spring_body[k, 1]
     for r_ in range(3):
         pa[r_] = 0.0
         pb[r_] = 0.0
         for c_ in range(3):
-            pa[r_] += Ra[a, r_, c_] * point[k, 0, c_]
-            pb[r_] += Ra[b, r_, c_] * point[k, 1, c_]
-    oa, ob = omega_a[a], omega_a[b]
+            pa[r_] += Ra[a, r_, c_] * spring_point[k, 0, c_]
+            pb[r_] += Ra[b, r_, c_] * spring_point[k, 1, c_]
     ua, ub = NQB * a, NQB * b
     for r_ in range(3):
-        deflection[r_] = q[ub + r_] + pb[r_] - q[ua + r_] - pa[r_] - offset[k, r_]
-    rate[0] = (u[ub] + ob[1] * pb[2] - ob[2] * pb[1]) - (u[ua] + oa[1] * pa[2] - oa[2] * pa[1])
-    rate[1] = ((u[ub + 1] + ob[2] * pb[0] - ob[0] * pb[2])
-               - (u[ua + 1] + oa[2] * pa[0] - oa[0] * pa[2]))
-    rate[2] = ((u[ub + 2] + ob[0] * pb[1] - ob[1] * pb[0])
-               - (u[ua + 2] + oa[0] * pa[1] - oa[1] * pa[0]))
+        deflection[r_] = q[ub + r_] + pb[r_] - q[ua + r_] - pa[r_] - spring_offset[k, r_]
+    rate[0] = ((u[ub] + omega_a[b, 1] * pb[2] - omega_a[b, 2] * pb[1])
+               - (u[ua] + omega_a[a, 1] * pa[2] - omega_a[a, 2] * pa[1]))
+    rate[1] = ((u[ub + 1] + omega_a[b, 2] * pb[0] - omega_a[b, 0] * pb[2])
+               - (u[ua + 1] + omega_a[a, 2] * pa[0] - omega_a[a, 0] * pa[2]))
+    rate[2] = ((u[ub + 2] + omega_a[b, 0] * pb[1] - omega_a[b, 1] * pb[0])
+               - (u[ua + 2] + omega_a[a, 0] * pa[1] - omega_a[a, 1] * pa[0]))
 
 
 @njit(inline='always')
-def spring_damper(k, model, q, u, work):
-    """Generalised forces of spring-damper element k: explicit in the step.
+def spring_forces(model, q, u, work):
+    """Generalised forces of every spring-damper element into ``work.Q``: explicit in the step.
 
     Section 5.1's primary spring, or any suspension element between two bodies.
 
@@ -90,27 +91,33 @@ def spring_damper(k, model, q, u, work):
     Jacobian is zero.
     """
     nw = model.wheelset_parent.shape[0]
-    pa, pb, d, v, F = work.vec[0], work.vec[1], work.vec[2], work.vec[3], work.vec[4]
-    J = work.jac
-    spring_state(k, model, q, u, work.Ra, work.omega_a, pa, pb, d, v)
+    # the fields and the scratch rows taken once: a field read or a row view inside the loop
+    # is a reference count taken and dropped per element
+    spring_body, point, offset = model.spring_body, model.spring_point, model.spring_offset
     stiffness, damping = model.spring_stiffness, model.spring_damping
-    for r_ in range(3):
-        F[r_] = stiffness[k, r_] * d[r_] + damping[k, r_] * v[r_]
-    F[2] -= model.spring_preload[k]
-    a = model.spring_body[k, 0]
-    b = model.spring_body[k, 1]
-    point_jacobian(pa, work.E[a], J)
-    if a < nw:
+    preload = model.spring_preload
+    Q, Ra, omega_a, E, J = work.Q, work.Ra, work.omega_a, work.E, work.jac
+    vec = work.vec
+    pa, pb, d, v, F = vec[0], vec[1], vec[2], vec[3], vec[4]
+    for k in range(spring_body.shape[0]):
+        spring_state(k, spring_body, point, offset, q, u, Ra, omega_a, pa, pb, d, v)
         for r_ in range(3):
-            J[r_, ISPIN] = 0.0
-    add_point_force(work.Q, NQB * a, J, F)
-    point_jacobian(pb, work.E[b], J)
-    if b < nw:
+            F[r_] = stiffness[k, r_] * d[r_] + damping[k, r_] * v[r_]
+        F[2] -= preload[k]
+        a = spring_body[k, 0]
+        b = spring_body[k, 1]
+        point_jacobian(pa, E, a, J)
+        if a < nw:
+            for r_ in range(3):
+                J[r_, ISPIN] = 0.0
+        add_point_force(Q, NQB * a, J, F)
+        point_jacobian(pb, E, b, J)
+        if b < nw:
+            for r_ in range(3):
+                J[r_, ISPIN] = 0.0
         for r_ in range(3):
-            J[r_, ISPIN] = 0.0
-    for r_ in range(3):
-        F[r_] = -F[r_]
-    add_point_force(work.Q, NQB * b, J, F)
+            F[r_] = -F[r_]
+        add_point_force(Q, NQB * b, J, F)
 
 
 @njit(inline='always')
@@ -163,8 +170,12 @@ def assemble(model, commands, state, work):
     int
         ST_OK, or ST_TABLE_RANGE if a wheelset is outside the contact table.
     """
-    q, u = state.q, state.u
-    Q, Bq = work.Q, work.Bq
+    q, u, loads, out = state.q, state.u, state.tread_normal_loads, state.out
+    Q, Bq, C, Qd = work.Q, work.Bq, work.C, work.Qd
+    # the fields read once: a field read inside the loops is a reference count per wheelset
+    traction_torque, lateral_force = commands.traction_torque, commands.lateral_force
+    mu, falling = commands.friction_coefficient, commands.falling_friction
+    pitch_fixed = model.body_pitch_fixed
     nw = model.wheelset_parent.shape[0]
     status = ST_OK
     zero_work(work)
@@ -176,19 +187,18 @@ def assemble(model, commands, state, work):
             status = ST_TABLE_RANGE
         row += 2
         brake_generalised_force(i, model, work)
-        traction = commands.traction_torque[i]
+        traction = traction_torque[i]
         for j in range(Q.shape[0]):
             Q[j] += Bq[i, j] * traction
-        Q[NQB * i + IY] += commands.lateral_force[i]
-        wheelset_contacts(i, model, q, u, state.tread_normal_loads,
-                          commands.friction_coefficient, commands.falling_friction, work,
-                          state.out)
-    for k in range(model.spring_body.shape[0]):
-        spring_damper(k, model, q, u, work)
-    for b in range(model.body_mass.shape[0]):
-        if model.body_pitch_fixed[b] != 0.0:
-            work.C[row, NQB * b + ISPIN] = 1.0
-            work.Qd[row] = 0.0
+        Q[NQB * i + IY] += lateral_force[i]
+    # the contacts of a wheelset add to its own coordinates only, where the traction of the
+    # others adds exact zeros: their sums are those of contacts taken wheelset by wheelset
+    wheelset_contacts(model, q, u, loads, mu, falling, work, out)
+    spring_forces(model, q, u, work)
+    for b in range(pitch_fixed.shape[0]):
+        if pitch_fixed[b] != 0.0:
+            C[row, NQB * b + ISPIN] = 1.0
+            Qd[row] = 0.0
             row += 1
     return status
 
@@ -229,17 +239,18 @@ def constraint_block_solve(model, S, L):
     Returns False on a singular block.
     """
     nb = model.body_mass.shape[0]
+    nw, pitch_fixed = model.wheelset_parent.shape[0], model.body_pitch_fixed
     for b in range(nb):
-        rc, rp = body_constraint_rows(model, b)
+        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         if rc >= 0 and rp >= 0 and rp != rc + 2:
             return gauss_solve(S, L)
     for b in range(nb):
-        rc, rp = body_constraint_rows(model, b)
+        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         r0 = rc if rc >= 0 else rp
         if r0 < 0:
             continue
         r1 = rp + 1 if rp >= 0 else rc + 2
-        if not gauss_solve(S[r0:r1, r0:r1], L[r0:r1, :]):
+        if not solve_block(S, r0, L, r0, r1 - r0, L.shape[1]):
             return False
     return True
 
@@ -270,20 +281,26 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
     nb = model.body_mass.shape[0]
     m = work.pS.shape[0]
     C, X, S, mu, blk = work.pC, work.pX, work.pS, work.pmu, work.blk
+    # fields read once, outside the loops over bodies (a read inside is a reference count each)
+    P, pitch_fixed, body_mass, inertia = (model.P, model.body_pitch_fixed, model.body_mass,
+                                          model.body_inertia)
+    table_meta, table_data = model.table_meta, model.table_data
+    tkey, vals, dz, dphi = work.tkey, work.vals, work.dz, work.dphi
     # C's non-zero pattern is the same at every call (constraint_rows writes the same entries),
     # the rest stays the zero of new_work
     status = 0
     for i in range(nw):
         base = NQB * i
-        yt, yt1, _ = track_shift(q[base + IX], model.P)
-        if table_interp_held(model, work, i, q[base + IY] - yt, q[base + IYAW]) != 0:
+        yt, yt1, _ = track_shift(q[base + IX], P)
+        if table_interp_held(table_meta, table_data, tkey[i], vals[i], dz[i], dphi[i],
+                             q[base + IY] - yt, q[base + IYAW]) != 0:
             status = 1
-        q[base + IZ] = work.vals[i, T_Z]
-        q[base + IROLL] = work.vals[i, T_PHI]
-        constraint_rows(base, yt1, work.dz[i], work.dphi[i], C, 2 * i)
+        q[base + IZ] = vals[i, T_Z]
+        q[base + IROLL] = vals[i, T_PHI]
+        constraint_rows(base, yt1, dz[i], dphi[i], C, 2 * i)
     row = 2 * nw
     for b in range(nb):
-        if model.body_pitch_fixed[b] != 0.0:
+        if pitch_fixed[b] != 0.0:
             q[NQB * b + ISPIN] = 0.0
             C[row, NQB * b + ISPIN] = 1.0
             row += 1
@@ -291,12 +308,11 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
         for c_ in range(m):
             S[r_, c_] = 0.0
     rot = work.rot
-    R, Rzx, E, Gb = rot[0], rot[1], rot[2], rot[3]
-    gdr, rates = work.rvec[0], work.rvec[1]
-    for k in range(3):
-        rates[k] = 0.0
+    # one body's rotation at a time, at zero rates (body_rotation writes body 0 of these)
+    R, Rzx, E, Gb = rot[0:1], rot[1:2], rot[2:3], rot[3:4]
+    Gb0, gdr = rot[3], work.rvec
     for b in range(nb):
-        rc, rp = body_constraint_rows(model, b)
+        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
         if cnt == 0:
             continue      # no constraint acts on this body: its block of M^-1 C^T is zero
@@ -305,9 +321,10 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
         for r_ in range(NQB):
             for t in range(cnt):
                 X[o + r_, t] = C[nth_row(t, rc, rp), o + r_]
-        body_rotation(q[o + IROLL], q[o + ISPIN], q[o + IYAW], R, Rzx, E, Gb, gdr, rates)
-        body_mass_block(model.body_mass[b], model.body_inertia[b], Gb, blk, 0)
-        gauss_solve(blk, X[o:o + NQB, 0:cnt])
+        body_rotation(q[o + IROLL], q[o + ISPIN], q[o + IYAW], 0.0, 0.0, 0.0, R, Rzx, E, Gb, gdr,
+                      0)
+        body_mass_block(body_mass[b], inertia[b], Gb0, blk, 0)
+        solve_block(blk, 0, X, o, NQB, cnt)
         for t in range(cnt):
             r_ = nth_row(t, rc, rp)
             acc = 0.0
@@ -321,7 +338,7 @@ def project_dependent(q, u, model, work):  # noqa: C901, PLR0912 - one kernel: p
                 S[r_, nth_row(t2, rc, rp)] = acc
     if constraint_block_solve(model, S, mu):
         for b in range(nb):
-            rc, rp = body_constraint_rows(model, b)
+            rc, rp = body_constraint_rows(nw, pitch_fixed, b)
             cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
             if cnt == 0:
                 continue
@@ -353,12 +370,31 @@ def copy_state(state):
 
 
 @njit(inline='always')
+def copy_vector(src, dst):
+    """Copy the 1-D array ``src`` into ``dst`` (same length).
+
+    An element loop: numba's slice assignment ``dst[:] = src`` first checks the two for
+    overlap (and would copy the source through a new array), a cost at every call of the step.
+    """
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(inline='always')
+def copy_matrix(src, dst):
+    """Copy the 2-D array ``src`` into ``dst`` (same shape), as :func:`copy_vector`."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@njit(inline='always')
 def copy_state_into(src, dst):
     """Copy the arrays of State ``src`` into those of State ``dst`` (no allocation)."""
-    dst.q[:] = src.q
-    dst.u[:] = src.u
-    dst.tread_normal_loads[:] = src.tread_normal_loads
-    dst.out[:] = src.out
+    copy_vector(src.q, dst.q)
+    copy_vector(src.u, dst.u)
+    copy_matrix(src.tread_normal_loads, dst.tread_normal_loads)
+    copy_matrix(src.out, dst.out)
 
 
 @njit(inline='always')

@@ -59,18 +59,17 @@ def table_outside(meta, y, psi):
 
 
 @njit(inline='always')
-def table_interp_held(model, work, i, y, psi):
-    """:func:`table_interp` of wheelset i into ``work.vals[i]``, ``dz[i]``, ``dphi[i]``.
+def table_interp_held(meta, data, key, vals, dz, dphi, y, psi):
+    """:func:`table_interp` of one wheelset into its rows ``vals``, ``dz``, ``dphi`` of a Work.
 
-    A look-up at the point ``work.tkey[i]`` holds is not repeated (the same inputs give the
-    same values: the end-of-step projection's look-up serves the next assembly). Returns the
-    clamp flag.
+    ``meta``, ``data``: the model's table (ModelData ``table_meta``, ``table_data``). A
+    look-up at the point the wheelset's row ``key`` of ``Work.tkey`` holds is not repeated
+    (the same inputs give the same values: the end-of-step projection's look-up serves the
+    next assembly). Returns the clamp flag.
     """
-    key = work.tkey[i]
     if key[0] == y and key[1] == psi:
         return int(key[2])
-    flag = table_interp(model.table_meta, model.table_data, y, psi, work.vals[i], work.dz[i],
-                        work.dphi[i])
+    flag = table_interp(meta, data, y, psi, vals, dz, dphi)
     key[0] = y
     key[1] = psi
     key[2] = flag
@@ -101,54 +100,57 @@ def track_shift(x, P):
 
 
 @njit
-def body_rotation(roll, spin, yaw, R, Rzx, E, Gb, gdot_rates, rates):
-    """Rotation matrices and angular-velocity maps of R = Rz(yaw) Rx(roll) Ry(spin).
+def body_rotation(roll, spin, yaw, roll_rate, spin_rate, yaw_rate, R, Rzx, E, Gb, gdot_rates, b):
+    """Rotation matrices and angular-velocity maps of R = Rz(yaw) Rx(roll) Ry(spin) of body b.
 
-    ``E`` (3x3): space angular velocity = E @ [roll_rate, spin_rate, yaw_rate];
-    ``Gb`` (3x3): the same in body axes (G-bar of Eq. 6); ``gdot_rates`` = d(Gb)/dt @ rates.
+    Written into ``R[b]``, ``Rzx[b]`` (the 3x3 matrices of arrays (nb, 3, 3)) and the like:
+    ``E[b]``: space angular velocity = E @ [roll_rate, spin_rate, yaw_rate] (rad/s);
+    ``Gb[b]``: the same in body axes (G-bar of Eq. 6); ``gdot_rates[b]`` (of (nb, 3)) =
+    d(Gb)/dt @ rates. The outputs are indexed rather than passed as views: a view costs a
+    reference count, per body and assembly.
     """
     cf, sf = math.cos(roll), math.sin(roll)
     ct, st = math.cos(spin), math.sin(spin)
     cp, sp = math.cos(yaw), math.sin(yaw)
     # Rz Rx
-    Rzx[0, 0] = cp
-    Rzx[0, 1] = -sp * cf
-    Rzx[0, 2] = sp * sf
-    Rzx[1, 0] = sp
-    Rzx[1, 1] = cp * cf
-    Rzx[1, 2] = -cp * sf
-    Rzx[2, 0] = 0.0
-    Rzx[2, 1] = sf
-    Rzx[2, 2] = cf
+    Rzx[b, 0, 0] = cp
+    Rzx[b, 0, 1] = -sp * cf
+    Rzx[b, 0, 2] = sp * sf
+    Rzx[b, 1, 0] = sp
+    Rzx[b, 1, 1] = cp * cf
+    Rzx[b, 1, 2] = -cp * sf
+    Rzx[b, 2, 0] = 0.0
+    Rzx[b, 2, 1] = sf
+    Rzx[b, 2, 2] = cf
     # R = Rzx Ry
     for i in range(3):
-        R[i, 0] = Rzx[i, 0] * ct - Rzx[i, 2] * st
-        R[i, 1] = Rzx[i, 1]
-        R[i, 2] = Rzx[i, 0] * st + Rzx[i, 2] * ct
+        R[b, i, 0] = Rzx[b, i, 0] * ct - Rzx[b, i, 2] * st
+        R[b, i, 1] = Rzx[b, i, 1]
+        R[b, i, 2] = Rzx[b, i, 0] * st + Rzx[b, i, 2] * ct
     # E columns: Rz e_x, Rz Rx e_y, e_z
-    E[0, 0] = cp
-    E[1, 0] = sp
-    E[2, 0] = 0.0
-    E[0, 1] = Rzx[0, 1]
-    E[1, 1] = Rzx[1, 1]
-    E[2, 1] = Rzx[2, 1]
-    E[0, 2] = 0.0
-    E[1, 2] = 0.0
-    E[2, 2] = 1.0
+    E[b, 0, 0] = cp
+    E[b, 1, 0] = sp
+    E[b, 2, 0] = 0.0
+    E[b, 0, 1] = Rzx[b, 0, 1]
+    E[b, 1, 1] = Rzx[b, 1, 1]
+    E[b, 2, 1] = Rzx[b, 2, 1]
+    E[b, 0, 2] = 0.0
+    E[b, 1, 2] = 0.0
+    E[b, 2, 2] = 1.0
     # body-axis map (derived from omega_bar = R^T omega)
-    Gb[0, 0] = ct
-    Gb[0, 1] = 0.0
-    Gb[0, 2] = -st * cf
-    Gb[1, 0] = 0.0
-    Gb[1, 1] = 1.0
-    Gb[1, 2] = sf
-    Gb[2, 0] = st
-    Gb[2, 1] = 0.0
-    Gb[2, 2] = ct * cf
-    fd, td, pd = rates[0], rates[1], rates[2]
-    gdot_rates[0] = -st * td * fd + (-ct * cf * td + st * sf * fd) * pd
-    gdot_rates[1] = cf * fd * pd
-    gdot_rates[2] = ct * td * fd + (-st * cf * td - ct * sf * fd) * pd
+    Gb[b, 0, 0] = ct
+    Gb[b, 0, 1] = 0.0
+    Gb[b, 0, 2] = -st * cf
+    Gb[b, 1, 0] = 0.0
+    Gb[b, 1, 1] = 1.0
+    Gb[b, 1, 2] = sf
+    Gb[b, 2, 0] = st
+    Gb[b, 2, 1] = 0.0
+    Gb[b, 2, 2] = ct * cf
+    fd, td, pd = roll_rate, spin_rate, yaw_rate
+    gdot_rates[b, 0] = -st * td * fd + (-ct * cf * td + st * sf * fd) * pd
+    gdot_rates[b, 1] = cf * fd * pd
+    gdot_rates[b, 2] = ct * td * fd + (-st * cf * td - ct * sf * fd) * pd
 
 
 @njit(inline='always')
@@ -160,15 +162,18 @@ def cross3(a, b, out):
 
 
 @njit(inline='always')
-def point_jacobian(p, E, J):
-    """J (3x6): velocity of the body point at offset p (track axes) per generalised velocity."""
+def point_jacobian(p, E, b, J):
+    """J (3x6): velocity of the point at offset p (track axes) of body b per generalised velocity.
+
+    ``E`` (nb, 3, 3): the bodies' angular-velocity maps (:func:`body_rotation`).
+    """
     for i in range(3):
         for j in range(6):
             J[i, j] = 0.0
         J[i, i] = 1.0
     # omega x p = -[p]x omega, omega = E rates
     for j in range(3):
-        ex, ey, ez = E[0, j], E[1, j], E[2, j]
+        ex, ey, ez = E[b, 0, j], E[b, 1, j], E[b, 2, j]
         J[0, 3 + j] = ey * p[2] - ez * p[1]
         J[1, 3 + j] = ez * p[0] - ex * p[2]
         J[2, 3 + j] = ex * p[1] - ey * p[0]
@@ -195,16 +200,16 @@ def body_kinematics(model, q, u, work):
     # fields read once: a bundle's field read in a loop is a load through its pointer (and a
     # reference count) that the compiler cannot hoist past the loop's stores
     R, Ra, omega, omega_a = work.R, work.Ra, work.omega, work.omega_a
+    E, Gb, gdr = work.E, work.Gb, work.gdr
     for b in range(model.body_mass.shape[0]):
         base = NQB * b
-        rates = u[base + 3:base + 6]
-        body_rotation(q[base + IROLL], q[base + ISPIN], q[base + IYAW], R[b], Ra[b],
-                      work.E[b], work.Gb[b], work.gdr[b], rates)
-        E = work.E[b]
+        r0, r1, r2 = u[base + 3], u[base + 4], u[base + 5]
+        body_rotation(q[base + IROLL], q[base + ISPIN], q[base + IYAW], r0, r1, r2, R, Ra, E, Gb,
+                      gdr, b)
         for k in range(3):
-            omega[b, k] = E[k, 0] * rates[0] + E[k, 1] * rates[1] + E[k, 2] * rates[2]
+            omega[b, k] = E[b, k, 0] * r0 + E[b, k, 1] * r1 + E[b, k, 2] * r2
             if b < nw:
-                omega_a[b, k] = E[k, 0] * rates[0] + E[k, 2] * rates[2]
+                omega_a[b, k] = E[b, k, 0] * r0 + E[b, k, 2] * r2
             else:
                 omega_a[b, k] = omega[b, k]
         if b >= nw:
@@ -267,30 +272,33 @@ def body_inertia(model, q, u, work):
         are read (:func:`body_kinematics`).
     """
     g = model.P[P_G]
-    Q = work.Q
-    for b in range(model.body_mass.shape[0]):
+    # the fields taken once: a field read in the loop is a reference count per body
+    body_mass, inertia = model.body_mass, model.body_inertia
+    yaw_stiffness, yaw_damping = model.body_yaw_stiffness, model.body_yaw_damping
+    M, Q, K, D, gdr = work.M, work.Q, work.K, work.D, work.gdr
+    for b in range(body_mass.shape[0]):
         base = NQB * b
-        mass = model.body_mass[b]
-        i0, i1, i2 = model.body_inertia[b, 0], model.body_inertia[b, 1], model.body_inertia[b, 2]
+        mass = body_mass[b]
+        i0, i1, i2 = inertia[b, 0], inertia[b, 1], inertia[b, 2]
         Gb = work.Gb[b]
-        body_mass_block(mass, model.body_inertia[b], Gb, work.M, base)
+        body_mass_block(mass, inertia[b], Gb, M, base)
         Q[base + IZ] -= mass * g
         r0, r1, r2 = u[base + 3], u[base + 4], u[base + 5]
         w0 = Gb[0, 0] * r0 + Gb[0, 1] * r1 + Gb[0, 2] * r2
         w1 = Gb[1, 0] * r0 + Gb[1, 1] * r1 + Gb[1, 2] * r2
         w2 = Gb[2, 0] * r0 + Gb[2, 1] * r1 + Gb[2, 2] * r2
         # w x (I w) + I Gdot rates
-        a0 = w1 * i2 * w2 - w2 * i1 * w1 + i0 * work.gdr[b, 0]
-        a1 = w2 * i0 * w0 - w0 * i2 * w2 + i1 * work.gdr[b, 1]
-        a2 = w0 * i1 * w1 - w1 * i0 * w0 + i2 * work.gdr[b, 2]
+        a0 = w1 * i2 * w2 - w2 * i1 * w1 + i0 * gdr[b, 0]
+        a1 = w2 * i0 * w0 - w0 * i2 * w2 + i1 * gdr[b, 1]
+        a2 = w0 * i1 * w1 - w1 * i0 * w0 + i2 * gdr[b, 2]
         for r_ in range(3):
             Q[base + 3 + r_] -= Gb[0, r_] * a0 + Gb[1, r_] * a1 + Gb[2, r_] * a2
-        k_yaw = model.body_yaw_stiffness[b]
-        c_yaw = model.body_yaw_damping[b]
+        k_yaw = yaw_stiffness[b]
+        c_yaw = yaw_damping[b]
         if k_yaw != 0.0 or c_yaw != 0.0:
             Q[base + IYAW] -= k_yaw * q[base + IYAW] + c_yaw * u[base + IYAW]
-            work.K[base + IYAW, base + IYAW] += k_yaw
-            work.D[base + IYAW, base + IYAW] += c_yaw
+            K[base + IYAW, base + IYAW] += k_yaw
+            D[base + IYAW, base + IYAW] += c_yaw
 
 
 @njit(inline='always')
@@ -321,20 +329,21 @@ def constraint_rows(base, yaw_slope_x, dz, dphi, C, row):
 
 
 @njit(inline='always')
-def body_constraint_rows(model, b):
+def body_constraint_rows(nw, body_pitch_fixed, b):
     """Rows of C_q that act on body b: (first contact row or -1, fixed-pitch row or -1).
 
-    Each constraint acts within one body (assemble's order): wheelset i's two contact
-    constraints are rows 2 i and 2 i + 1, then one row per body with a fixed pitch. The
-    body's rows are ascending: ``rc, rc + 1, rp`` (those that exist).
+    ``nw``: the number of wheelsets; ``body_pitch_fixed``: the model's field of that name
+    (ModelData; the callers read it once, outside their loops over the bodies). Each
+    constraint acts within one body (assemble's order): wheelset i's two contact constraints
+    are rows 2 i and 2 i + 1, then one row per body with a fixed pitch. The body's rows are
+    ascending: ``rc, rc + 1, rp`` (those that exist).
     """
-    nw = model.wheelset_parent.shape[0]
     rc = 2 * b if b < nw else -1
     rp = -1
-    if model.body_pitch_fixed[b] != 0.0:
+    if body_pitch_fixed[b] != 0.0:
         rp = 2 * nw
         for k in range(b):
-            if model.body_pitch_fixed[k] != 0.0:
+            if body_pitch_fixed[k] != 0.0:
                 rp += 1
     return rc, rp
 
@@ -357,8 +366,10 @@ def wheelset_constraints(i, model, q, u, work, row):
     """
     base = NQB * i
     vals, dz, dphi = work.vals[i], work.dz[i], work.dphi[i]
+    Qd = work.Qd
     yt, yt1, yt2 = track_shift(q[base + IX], model.P)
-    flag = table_interp_held(model, work, i, q[base + IY] - yt, q[base + IYAW])
+    flag = table_interp_held(model.table_meta, model.table_data, work.tkey[i], vals, dz, dphi,
+                             q[base + IY] - yt, q[base + IYAW])
     constraint_rows(base, yt1, dz, dphi, work.C, row)
     V = u[base + IX]
     etad = u[base + IY] - yt1 * V
@@ -372,7 +383,7 @@ def wheelset_constraints(i, model, q, u, work, row):
         # thousands of m/s^2, and one step would throw the wheelset back. A rigid contact
         # makes an impact there; project_dependent applies it as an impulse. Smooth paths
         # stay far below the limit (Z_yy <= ~500 1/m at |y'| <= 0.3 m/s: <= 45 m/s^2).
-        work.Qd[row + c_] = min(QD_LIMIT, max(-QD_LIMIT, qd))
+        Qd[row + c_] = min(QD_LIMIT, max(-QD_LIMIT, qd))
     normal_load_map(vals, q[base + IYAW], work.nmap[i])
     return flag
 
@@ -427,9 +438,10 @@ def brake_generalised_force(i, model, work):
     base = NQB * i
     parent = model.wheelset_parent[i]
     pbase = NQB * parent
-    E = work.E[i]
-    Ep = work.E[parent]
-    Bq = work.Bq
+    E, Bq = work.E, work.Bq
+    p = parent
     for j in range(3):
-        Bq[i, base + 3 + j] = E[0, j] * E[0, 1] + E[1, j] * E[1, 1] + E[2, j] * E[2, 1]
-        Bq[i, pbase + 3 + j] = -(Ep[0, j] * E[0, 1] + Ep[1, j] * E[1, 1] + Ep[2, j] * E[2, 1])
+        Bq[i, base + 3 + j] = (E[i, 0, j] * E[i, 0, 1] + E[i, 1, j] * E[i, 1, 1]
+                               + E[i, 2, j] * E[i, 2, 1])
+        Bq[i, pbase + 3 + j] = -(E[p, 0, j] * E[i, 0, 1] + E[p, 1, j] * E[i, 1, 1]
+                                 + E[p, 2, j] * E[i, 2, 1])

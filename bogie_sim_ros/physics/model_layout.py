@@ -114,7 +114,7 @@ WORK_LAYOUT = (
     ('pS', ('m', 'm')),
     ('pmu', ('m', 1)),
     ('rot', (4, 3, 3)),
-    ('rvec', (2, 3)),
+    ('rvec', (1, 3)),
     # two states' storage: the start of a step and a trial state (integrator.py)
     ('sq', ('n',)),
     ('su', ('n',)),

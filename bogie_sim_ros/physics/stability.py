@@ -63,7 +63,8 @@ def _deflections(model, q, u, work):
     v = np.zeros((ns, 3))
     pa, pb = np.zeros(3), np.zeros(3)
     for k in range(ns):
-        mdl.spring_state(k, data, q, u, work.Ra, work.omega_a, pa, pb, d[k], v[k])
+        mdl.spring_state(k, data.spring_body, data.spring_point, data.spring_offset, q, u,
+                         work.Ra, work.omega_a, pa, pb, d[k], v[k])
     return d, v
 
 
