@@ -2,7 +2,8 @@
 
 * The bundle shipped is the one of the current sources and numba (a stale one is never used,
   only slower: the kernels are compiled as without it).
-* A first start on an empty cache loads the shipped kernels: it compiles nothing.
+* A first start on an empty cache loads the shipped kernels: it compiles nothing, and loads
+  none of numba's implementation registries (only a compile needs them).
 * Merging keeps what the cache has, is done once, and a damaged bundle is one warning.
 * numba's target is the user's where the user set it.
 """
@@ -69,6 +70,31 @@ def test_a_first_start_on_an_empty_cache_compiles_nothing(tmp_path, argv):
     assert not compiled, f'compiled on a first start despite the shipped kernels: {compiled}'
     changed = sorted(n for n in after if after[n] != shipped[n])
     assert not changed, f'recompiled on a first start: {changed}'
+
+
+@pytest.mark.skipif(_jit.CPU_NAME is None or not _jit.JIT_ENABLED,
+                    reason='the shipped kernels are x86-64-v3 code; this host compiles its own')
+def test_a_start_on_cached_kernels_leaves_numbas_compiler_unloaded(tmp_path):
+    """Loading cached kernels does not load numba's implementation registries.
+
+    numba's own cache load first refreshes its whole target context (every registry of
+    implementations: numba.np.linalg, arraymath, the typed containers...), which only a
+    compile needs; the package's cache loads without it (_jit._CheckedFunctionCache). A
+    four-axle run on the shipped kernels loads none of those modules and steps as usual.
+    """
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('NUMBA_CACHE_DIR', 'BOGIE_SIM_NUMBA_CACHE_DIR', sk.DISABLE_ENV)}
+    env.update(XDG_CACHE_HOME=str(tmp_path))
+    code = ('import sys\n'
+            'from bogie_sim_ros.physics import Simulation\n'
+            'sim = Simulation.from_params_file("config/four_axle_vehicle.yaml")\n'
+            'sim.step(); sim.advance(0.05)\n'
+            'print(sim.time, sorted(m for m in ("numba.np.linalg", "numba.np.arraymath",\n'
+            '                                   "numba.typed.typeddict") if m in sys.modules))\n')
+    out = subprocess.run([sys.executable, '-c', code], env=env, cwd=REPO, check=True,
+                         capture_output=True, text=True, timeout=900).stdout.split()
+    assert float(out[0]) == pytest.approx(0.051)      # 1 + 50 steps of 1 ms
+    assert out[1:] == ['[]']
 
 
 def _make_bundle(path, files):

@@ -67,6 +67,7 @@ if _numba is not None:
         IndexDataCacheFile,
         UserProvidedCacheLocator,
     )
+    from numba.core.runtime import rtsys as _rtsys
 
     _PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
         __file__))))
@@ -168,8 +169,18 @@ if _numba is not None:
                                                  f._source_stamp)
 
         def load_overload(self, sig, target_context):
+            """Load the cached kernel of ``sig``, or return None (then it is compiled).
+
+            numba's own load first refreshes the whole target context: it imports and installs
+            every implementation registry of numba (arrays, linear algebra with scipy, random,
+            typed containers...), a large share of a start's time, which only a compile needs.
+            numba's compiler refreshes the context itself before it compiles; a cached kernel
+            needs the runtime (NRT) only, initialised here as the refresh would.
+            """
+            _rtsys.initialize(target_context)
             try:
-                return super().load_overload(sig, target_context)
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
             except _DamagedEntryError as exc:
                 report_damaged(exc.path, exc.reason)
             except Exception as exc:  # noqa: BLE001 - what numba raises on a bad entry
@@ -219,6 +230,11 @@ def njit(func=None, **options):
         if not JIT_ENABLED:
             return f
         cache = options.pop('cache', True)
+        # IEEE division (x / 0 gives inf or nan, caught by the kernels' finiteness checks)
+        # rather than Python's ZeroDivisionError: a call that may raise keeps numba from
+        # removing the reference counts of the caller's arrays around it (an atomic increment
+        # and decrement per array per call, in the step's loops)
+        options.setdefault('error_model', 'numpy')
         dispatcher = _numba.njit(**options)(f)
         disk = _disk_cache(dispatcher) if cache else None
         if disk is not None:
