@@ -7,8 +7,6 @@ Everything is SI, in the track frame (x forward, y left, z up).
 """
 from dataclasses import dataclass
 
-import numpy as np
-
 from . import model as mdl
 
 __all__ = ['BodyState', 'StateAccess', 'WheelsetState', 'is_skid', 'track_lateral_displacement']
@@ -112,10 +110,11 @@ class StateAccess:
         the cost of a few array copies instead of one snapshot object per wheelset (the WSP
         test samples every 10 ms of a stop).
         """
-        bases = mdl.NQB * np.arange(self.num_wheelsets)
+        end = mdl.NQB * self.num_wheelsets    # the wheelsets' coordinates come first
         q, u, o = self.state.q, self.state.u, self.state.out
-        out = {'speed': u[bases + mdl.IX], 'angular_velocity': u[bases + mdl.ISPIN],
-               'position_x': q[bases + mdl.IX], 'slip_ratio': o[:, mdl.O_SLIP].copy(),
+        out = {'speed': u[mdl.IX:end:mdl.NQB].copy(),
+               'angular_velocity': u[mdl.ISPIN:end:mdl.NQB].copy(),
+               'position_x': q[mdl.IX:end:mdl.NQB].copy(), 'slip_ratio': o[:, mdl.O_SLIP].copy(),
                'brake_torque': o[:, mdl.O_TB].copy()}
         for name, slot in (('normal_loads', mdl.O_N), ('longitudinal_creep_forces', mdl.O_FX),
                            ('friction_coefficients', mdl.O_MU),
