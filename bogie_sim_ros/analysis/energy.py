@@ -45,7 +45,8 @@ def energy_terms(sim) -> dict:
         springs += 0.5 * d.body_yaw_stiffness[b] * float(q[base + mdl.IYAW]) ** 2
     pa, pb, defl, rate = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for k in range(d.spring_body.shape[0]):
-        mdl.spring_state(k, d, q, u, work.Ra, work.omega_a, pa, pb, defl, rate)
+        mdl.spring_state(k, d.spring_body, d.spring_point, d.spring_offset, q, u, work.Ra,
+                         work.omega_a, pa, pb, defl, rate)
         springs += (0.5 * float(np.sum(d.spring_stiffness[k] * defl * defl))
                     - d.spring_preload[k] * float(defl[2]))
     flange = 0.0
