@@ -275,12 +275,12 @@ def body_inertia(model, q, u, work):
     # the fields taken once: a field read in the loop is a reference count per body
     body_mass, inertia = model.body_mass, model.body_inertia
     yaw_stiffness, yaw_damping = model.body_yaw_stiffness, model.body_yaw_damping
-    M, Q, K, D, gdr = work.M, work.Q, work.K, work.D, work.gdr
+    M, Q, K, D, Gb_all, gdr = work.M, work.Q, work.K, work.D, work.Gb, work.gdr
     for b in range(body_mass.shape[0]):
         base = NQB * b
         mass = body_mass[b]
         i0, i1, i2 = inertia[b, 0], inertia[b, 1], inertia[b, 2]
-        Gb = work.Gb[b]
+        Gb = Gb_all[b]
         body_mass_block(mass, inertia[b], Gb, M, base)
         Q[base + IZ] -= mass * g
         r0, r1, r2 = u[base + 3], u[base + 4], u[base + 5]
@@ -439,9 +439,8 @@ def brake_generalised_force(i, model, work):
     parent = model.wheelset_parent[i]
     pbase = NQB * parent
     E, Bq = work.E, work.Bq
-    p = parent
     for j in range(3):
         Bq[i, base + 3 + j] = (E[i, 0, j] * E[i, 0, 1] + E[i, 1, j] * E[i, 1, 1]
                                + E[i, 2, j] * E[i, 2, 1])
-        Bq[i, pbase + 3 + j] = -(E[p, 0, j] * E[i, 0, 1] + E[p, 1, j] * E[i, 1, 1]
-                                 + E[p, 2, j] * E[i, 2, 1])
+        Bq[i, pbase + 3 + j] = -(E[parent, 0, j] * E[i, 0, 1] + E[parent, 1, j] * E[i, 1, 1]
+                                 + E[parent, 2, j] * E[i, 2, 1])
