@@ -163,6 +163,27 @@ def test_tread_torque_is_paper_eq1_of_the_shoe_force():
     assert act.torque_from_pressure(FULL) == pytest.approx(0.25 * shoe_force * 0.425, rel=1e-12)
 
 
+def test_the_array_force_chain_is_the_scalar_one_element_by_element():
+    """torques_from_pressures (the WSP trace's demand torques) is torque_from_pressure per element.
+
+    Karwatzki's shoe friction makes the torque depend on the speed: both arguments matter.
+    Exact equality: the same kernel per element.
+    """
+    act, _p = _actuators(**{'brake.friction_pair': 'tread',
+                           'brake.shoe_friction_law': 'karwatzki'})
+    pressure = np.array([[0.0, 1.0e5], [2.5e5, FULL], [FULL, 4.0e4]])
+    speed = np.array([[0.0, 3.0], [12.5, 25.0], [40.0, 0.5]])
+    torque = act.torques_from_pressures(pressure, speed)
+    assert torque.shape == pressure.shape
+    expected = [[act.torque_from_pressure(p, v) for p, v in zip(prow, vrow, strict=True)]
+                for prow, vrow in zip(pressure, speed, strict=True)]
+    assert torque.tolist() == expected
+    assert len({round(t) for t in torque[:, 1]}) == 3 and torque[0, 0] == 0.0
+    # a pressure per wheelset broadcast over samples of the speed
+    assert act.torques_from_pressures([FULL], speed[:, :1]).ravel().tolist() == \
+        [act.torque_from_pressure(FULL, v) for v in speed[:, 0]]
+
+
 def test_free_air_used_counts_every_fill():
     act, p = _actuators()
     plant = _Plant(act)

@@ -174,3 +174,25 @@ def test_the_wheelset_arrays_are_the_snapshots_numbers():
             [getattr(w, name) for w in snaps]
         assert np.array_equal(got, np.asarray(want, dtype=float)), name
     assert arrays['brake_cylinder_pressure'][0] > 0.0 and arrays['speed'][0] < 20.0
+
+
+def test_wheelset_samples_are_the_wheelset_arrays_of_each_instant():
+    """WheelsetSamples (the WSP trace's per-tick copies) decode to wheelset_arrays, exactly."""
+    sim = Simulation.from_params(PNEUMATIC)
+    samples = sim.wheelset_samples()
+    empty = samples.arrays()
+    assert empty['speed'].shape == (0, 2) and empty['normal_loads'].shape == (0, 2, 2)
+    sim.set_brake_pressure_demand(0, 3.0e5)
+    want = []
+    for _ in range(4):
+        sim.advance(0.1)
+        speed = samples.take()
+        want.append(sim.wheelset_arrays())
+        assert np.array_equal(speed, want[-1]['speed'])
+        assert np.array_equal(samples.last_sensor_angular_velocity(),
+                              want[-1]['sensor_angular_velocity'])
+    got = samples.arrays()
+    assert len(samples) == 4 and set(got) == set(want[0])
+    for name, value in got.items():
+        assert np.array_equal(value, np.array([w[name] for w in want])), name
+    assert got['brake_cylinder_pressure'][-1, 0] > got['brake_cylinder_pressure'][0, 0] > 0.0

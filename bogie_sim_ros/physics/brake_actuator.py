@@ -130,6 +130,18 @@ def pneumatic_brake_torque(pressure, ap, speed):
 
 
 @njit
+def pneumatic_brake_torques(pressure, ap, speed):
+    """Return :func:`pneumatic_brake_torque` of each element (m,), N m.
+
+    ``pressure`` (m,) Pa gauge, ``speed`` (m,) m/s; ``ap`` as there.
+    """
+    torque = np.empty(pressure.shape[0])
+    for k in range(pressure.shape[0]):
+        torque[k] = pneumatic_brake_torque(pressure[k], ap, speed[k])
+    return torque
+
+
+@njit
 def actuator_step(h, AP, AS, demand, hold, dump, demand_line, valve_line, u, speed_index,
                   brake_cmd):
     """One physics step of every pneumatic actuator: delay lines, pressure, torque command.
@@ -340,6 +352,17 @@ class BrakeActuators:
     def torque_from_pressure(self, pressure, speed=0.0):
         """Return the brake torque (N m) of one wheelset at ``pressure`` (Pa): the force chain."""
         return float(pneumatic_brake_torque(float(pressure), self.AP[0], float(speed)))
+
+    def torques_from_pressures(self, pressure, speed):
+        """:meth:`torque_from_pressure` of arrays of pressures (Pa) and speeds (m/s), N m.
+
+        ``pressure`` and ``speed`` broadcast to one shape, which the torques have.
+        """
+        pressure, speed = np.broadcast_arrays(np.asarray(pressure, dtype=float),
+                                              np.asarray(speed, dtype=float))
+        torque = pneumatic_brake_torques(np.ascontiguousarray(pressure).ravel(), self.AP[0],
+                                         np.ascontiguousarray(speed).ravel())
+        return torque.reshape(pressure.shape)
 
     def step(self, h, u, speed_index, brake_cmd):
         """One step outside the compiled loop (tests; the loops use plant.plant_before_step)."""

@@ -7,9 +7,12 @@ Everything is SI, in the track frame (x forward, y left, z up).
 """
 from dataclasses import dataclass
 
+import numpy as np
+
 from . import model as mdl
 
-__all__ = ['BodyState', 'StateAccess', 'WheelsetState', 'is_skid', 'track_lateral_displacement']
+__all__ = ['BodyState', 'StateAccess', 'WheelsetSamples', 'WheelsetState', 'is_skid',
+           'track_lateral_displacement']
 
 
 @dataclass
@@ -123,6 +126,10 @@ class StateAccess:
         out.update(self.plant.outputs_arrays())
         return out
 
+    def wheelset_samples(self):
+        """Return a new :class:`WheelsetSamples` of this simulation (no sample taken yet)."""
+        return WheelsetSamples(self)
+
     def _wheelset_state(self, i):
         # the arrays as Python floats in one call each (a snapshot is taken at every publish
         # and every sample: float() of each numpy element costs more than the rest)
@@ -218,3 +225,60 @@ class StateAccess:
         """
         b = mdl.NQB * self.model.body_index(self._sprung_body())
         return self.state.q[b:b + 6].copy(), self.state.u[b:b + 6].copy()
+
+
+class WheelsetSamples:
+    """:meth:`StateAccess.wheelset_arrays` at many instants, for a few array copies each.
+
+    :meth:`take` copies the wheelsets' rows of the state, the per-wheelset outputs and the
+    plant's state as they are (one array copy each); :meth:`arrays` sorts them into the
+    fields of ``wheelset_arrays`` once, at the end, with the sample axis first: (n, nw) and
+    (n, nw, 2). A sampler that reads every tick of a long run (the WSP test: every 10 ms of
+    a stop) thus pays for the field extraction once, in whole-array operations.
+    """
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.num_wheelsets = sim.num_wheelsets
+        self._end = mdl.NQB * self.num_wheelsets   # the wheelsets' coordinates come first
+        self._x, self._u, self._out, self._plant = [], [], [], []
+
+    def __len__(self):
+        """Return the number of samples taken."""
+        return len(self._u)
+
+    def take(self):
+        """Sample now; return the wheelsets' forward speeds (nw,) of this sample, m/s (a view)."""
+        state = self._sim.state
+        u = state.u[:self._end].copy()
+        self._u.append(u)
+        self._x.append(state.q[mdl.IX:self._end:mdl.NQB].copy())
+        self._out.append(state.out.copy())
+        self._plant.append(self._sim.plant.outputs_sample())
+        return u[mdl.IX::mdl.NQB]
+
+    def last_sensor_angular_velocity(self):
+        """Return the tooth-wheel sensors' outputs (nw,) at the last sample, rad/s (a copy)."""
+        return self._sim.plant.sensor_angular_velocity_of(self._plant[-1])
+
+    def arrays(self):
+        """Return the samples as the fields of ``wheelset_arrays``, sample axis first.
+
+        (n, nw) and, for the pairs, (n, nw, 2); n may be 0.
+        """
+        nw = self.num_wheelsets
+        if self._u:
+            u, out = np.array(self._u), np.array(self._out)
+            x = np.array(self._x)
+        else:
+            u, out = np.empty((0, self._end)), np.empty((0, nw, mdl.O_SIZE))
+            x = np.empty((0, nw))
+        arrays = {'speed': u[:, mdl.IX::mdl.NQB], 'angular_velocity': u[:, mdl.ISPIN::mdl.NQB],
+                  'position_x': x, 'slip_ratio': out[:, :, mdl.O_SLIP],
+                  'brake_torque': out[:, :, mdl.O_TB]}
+        for name, slot in (('normal_loads', mdl.O_N), ('longitudinal_creep_forces', mdl.O_FX),
+                           ('friction_coefficients', mdl.O_MU),
+                           ('frictional_power', mdl.O_POWER)):
+            arrays[name] = out[:, :, slot:slot + 2]
+        arrays.update(self._sim.plant.outputs_of(self._plant))
+        return arrays

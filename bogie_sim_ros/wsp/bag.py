@@ -31,7 +31,7 @@ What comes from where (one sample per publish period, stamped with the simulatio
   (physics/integrator.py) with the nominal wheel radius r0 (the contact's rolling radius is
   not on the topics; centred on the tread they agree);
 - the demanded torque: the last accepted demand of each axle before the sample, through the
-  plant's force chain (``BrakeActuators.torque_from_pressure``), as in-process;
+  plant's force chain (``BrakeActuators.torques_from_pressures``), as in-process;
 - frictional power per wheel: its longitudinal part, -Fx (V - omega r0) (the lateral and spin
   creepages are not on the topics; under braking the longitudinal part is nearly all of it).
 """
@@ -322,8 +322,7 @@ def _demand_torques(p, nw, demand, speed, pneumatic):
     from ..physics.brake_actuator import BrakeActuators
 
     chain = BrakeActuators(p, nw, 1.0 / p['physics_rate'])
-    return np.array([[chain.torque_from_pressure(d, abs(v)) for d, v in
-                      zip(demand[i], speed[i], strict=True)] for i in range(nw)])
+    return chain.torques_from_pressures(demand, np.abs(speed))
 
 
 def read_trace(path, scenario) -> dict:

@@ -10,6 +10,8 @@ campaign's process after its reference stop has loaded everything.
 import sys
 import time
 
+import numpy as np
+
 __all__ = ['dask_setup', 'kernels_loaded', 'warm_up']
 
 
@@ -27,8 +29,10 @@ def warm_up() -> float:
     sim = Simulation({'brake.actuator': 'pneumatic'})
     sim.set_valves([[False, False]] * sim.num_wheelsets)
     sim.plant.actuators.torque_from_pressure(1.0e5, 1.0)
+    samples = sim.wheelset_samples()
     sim.advance(0.01)
-    sim.wheelset_arrays()
+    samples.take()
+    sim.plant.actuators.torques_from_pressures([1.0e5], np.abs(samples.arrays()['speed'][0]))
     return time.perf_counter() - t0
 
 

@@ -52,55 +52,69 @@ def figure_settings(params: dict, block: dict, num_axles: int) -> dict:
 
 
 class _Trace:
-    """Samples of a stop, one row per tick (arrays stacked at the end).
+    """Samples of a stop, one per tick, turned into the arrays of the figures at the end.
 
     The keys of :mod:`.metrics` plus, for the plots, the axles' peripheral speeds, their brake
     (cylinder pressure in Pa, or torque in N m), its demand (same unit) and the track x.
-    Per-axle keys are (nw, n), ``frictional_power`` (nw, 2, n).
+    Per-axle keys are (nw, n), ``frictional_power`` (nw, 2, n). A tick copies the state
+    (:class:`~bogie_sim_ros.physics.simulation_state.WheelsetSamples`); the fields are
+    derived once, in :meth:`arrays`.
     """
 
-    _AXLE = ('peripheral_speed', 'slip', 'brake', 'brake_demand', 'demand_torque', 'air',
-             'friction', 'creep_force', 'normal_load', 'track_x', 'frictional_power')
+    def __init__(self, sim, demand, pressures, origin):
+        """``demand``: per axle, the full demand (Pa if ``pressures``, else N m)."""
+        self._sim = sim
+        self._samples = sim.wheelset_samples()
+        self._demand = np.asarray(demand, dtype=float)
+        self._pressures = pressures
+        self._origin = origin
+        self.time, self.speed, self._share = [], [], []
 
-    def __init__(self):
-        self.time, self.speed = [], []
-        for name in self._AXLE:
-            setattr(self, name, [])
-
-    def sample(self, ws, t_rel, r0, origin, pneumatic, demand, demand_torque):
-        """Append one sample of ``ws`` (:meth:`.Simulation.wheelset_arrays`).
-
-        ``demand`` and ``demand_torque``: per axle, now.
-        """
+    def sample(self, t_rel, share):
+        """Sample the simulation ``t_rel`` s into the stop; ``share`` of the demand applies."""
+        speed = self._samples.take()
         self.time.append(t_rel)
-        speed = ws['speed']
         self.speed.append(float(speed.sum()) / len(speed))   # np.mean's sum and division
-        self.peripheral_speed.append(ws['angular_velocity'] * r0)
-        self.slip.append(ws['slip_ratio'])
-        # pneumatic: cylinder pressure (Pa) and free air (m^3); torque: torque (N m)
-        self.brake.append(ws['brake_cylinder_pressure'] if pneumatic else ws['brake_torque'])
-        self.brake_demand.append(demand)
-        self.demand_torque.append(demand_torque)
-        self.air.append(ws['brake_air_used'] if pneumatic
-                        else np.full(len(ws['speed']), math.nan))
-        mu = ws['friction_coefficients']
-        self.friction.append(0.5 * (mu[:, 0] + mu[:, 1]))
-        # forces on the wheel oppose the slip: braking gives Fx < 0
-        fx = ws['longitudinal_creep_forces']
-        self.creep_force.append(-(fx[:, 0] + fx[:, 1]))
-        self.normal_load.append(ws['normal_loads'][:, 0] + ws['normal_loads'][:, 1])
-        self.frictional_power.append(ws['frictional_power'])
-        # track coordinate of the adhesion zones: wheelset 0 starts at x = 0
-        self.track_x.append(ws['position_x'] - origin)
+        self._share.append(share)
+
+    def sensor_angular_velocity(self):
+        """Return the tooth-wheel sensors' outputs (nw,) at the last sample, rad/s."""
+        return self._samples.last_sensor_angular_velocity()
 
     def arrays(self):
+        ws = self._samples.arrays()
+        n, nw = len(self.time), self._samples.num_wheelsets
+        sim = self._sim
+        pneumatic = sim.plant.pneumatic
+        if self._pressures:   # the torque the demanded pressure gives (the plant's force chain)
+            demand = np.broadcast_to(self._demand, (n, nw))
+            demand_torque = sim.plant.actuators.torques_from_pressures(demand,
+                                                                       np.abs(ws['speed']))
+        else:   # the demand's share now (a build-up ramp)
+            demand = demand_torque = np.asarray(self._share, dtype=float)[:, None] * self._demand
+        mu, fx, normal = (ws['friction_coefficients'], ws['longitudinal_creep_forces'],
+                          ws['normal_loads'])
+        rows = {
+            'peripheral_speed': ws['angular_velocity'] * sim.params['wheel_radius'],
+            'slip': ws['slip_ratio'],
+            # pneumatic: cylinder pressure (Pa) and free air (m^3); torque: torque (N m)
+            'brake': ws['brake_cylinder_pressure'] if pneumatic else ws['brake_torque'],
+            'brake_demand': demand, 'demand_torque': demand_torque,
+            'air': ws['brake_air_used'] if pneumatic else np.full((n, nw), math.nan),
+            'friction': 0.5 * (mu[:, :, 0] + mu[:, :, 1]),
+            # forces on the wheel oppose the slip: braking gives Fx < 0
+            'creep_force': -(fx[:, :, 0] + fx[:, :, 1]),
+            'normal_load': normal[:, :, 0] + normal[:, :, 1],
+            # track coordinate of the adhesion zones: wheelset 0 starts at x = 0
+            'track_x': ws['position_x'] - self._origin,
+            'frictional_power': ws['frictional_power'],
+        }
         out = {'time': np.asarray(self.time, dtype=float),
                'speed': np.asarray(self.speed, dtype=float)}
-        for name in self._AXLE:
-            rows = getattr(self, name)
-            # one row per tick: the tick axis goes last (contiguous, so that the figures'
-            # sums run in the order of a trace built axis by axis)
-            out[name] = np.ascontiguousarray(np.moveaxis(np.asarray(rows, dtype=float), 0, -1))
+        for name, value in rows.items():
+            # the tick axis goes last (contiguous, so that the figures' sums run in the order
+            # of a trace built axis by axis)
+            out[name] = np.ascontiguousarray(np.moveaxis(np.asarray(value, dtype=float), 0, -1))
         return out
 
 
@@ -112,8 +126,8 @@ def _failed(message, conditions=None, trace=None):
     return out
 
 
-def _valves(controller, controller_spec, t_rel, ws, nw):
-    sensed = ws['sensor_angular_velocity']
+def _valves(controller, controller_spec, t_rel, trace, nw):
+    sensed = trace.sensor_angular_velocity()
     try:
         valves = controller.step(t_rel, sensed)
     except Exception as exc:  # noqa: BLE001 - the controller under test
@@ -122,27 +136,17 @@ def _valves(controller, controller_spec, t_rel, ws, nw):
     return checked_valves(controller_spec, valves, nw)
 
 
-def _stop_loop(sim, block, controller, controller_spec, tick, trace, origin):
+def _stop_loop(sim, block, controller, controller_spec, tick, trace):
     """Brake from the demand until the stop (True) or ``stop.max_time`` (False)."""
-    nw, r0 = sim.num_wheelsets, sim.params['wheel_radius']
+    nw = sim.num_wheelsets
     pressures = bool(block['brake.pressures'])
-    pneumatic = sim.plant.pneumatic
     demand = _expand(block['brake.pressures'] or block['brake.torques'], nw)
     v_stop, max_time, ramp = block['stop.speed'], block['stop.max_time'], block['brake.ramp_time']
-    chain = sim.plant.actuators
-
-    def demand_now(ws, share):
-        if pressures:   # the torque the demanded pressure gives (the plant's force chain)
-            return demand, [chain.torque_from_pressure(demand[i], abs(v))
-                            for i, v in enumerate(ws['speed'].tolist())]
-        return [share * d for d in demand], [share * d for d in demand]
-
     t0 = sim.time
-    ws = sim.wheelset_arrays()
     if pressures:
         for i in range(nw):
             sim.set_brake_pressure_demand(i, demand[i])
-    trace.sample(ws, 0.0, r0, origin, pneumatic, *demand_now(ws, 1.0 if ramp <= 0.0 else 0.0))
+    trace.sample(0.0, 1.0 if ramp <= 0.0 else 0.0)
     while True:
         t_rel = sim.time - t0
         # linear build-up of a torque demand, evaluated mid-tick (staircase of the ramp)
@@ -151,11 +155,10 @@ def _stop_loop(sim, block, controller, controller_spec, tick, trace, origin):
             for i in range(nw):
                 sim.set_brake_torque(i, share * demand[i])
         if controller is not None:
-            sim.set_valves(_valves(controller, controller_spec, t_rel, ws, nw))
+            sim.set_valves(_valves(controller, controller_spec, t_rel, trace, nw))
         sim.advance(tick)
-        ws = sim.wheelset_arrays()
         t_rel = sim.time - t0
-        trace.sample(ws, t_rel, r0, origin, pneumatic, *demand_now(ws, share))
+        trace.sample(t_rel, share)
         if trace.speed[-1] <= v_stop:
             return True
         if t_rel >= max_time:
@@ -189,11 +192,12 @@ def run_stop(params: dict, block: dict, controller_spec: str = NONE, conditions=
     tick = controller.period if controller is not None else block['sample_period']
     n_tick = max(1, round(float(tick / dt)))   # float(): a numpy scalar's round() may not be int
     tick = n_tick * dt
-    trace = _Trace()
+    trace = _Trace(sim, _expand(block['brake.pressures'] or block['brake.torques'], nw),
+                   bool(block['brake.pressures']), origin)
     try:
         sim.advance(block['brake.time'])   # free rolling up to the demand
         x0 = sim.wheelsets[0].distance
-        stopped = _stop_loop(sim, block, controller, controller_spec, tick, trace, origin)
+        stopped = _stop_loop(sim, block, controller, controller_spec, tick, trace)
     except (ControllerError, SimulationError) as exc:
         return _failed(str(exc), conditions, trace.arrays() if record else None)
     tr = trace.arrays()
