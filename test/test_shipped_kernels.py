@@ -79,8 +79,11 @@ def test_a_start_on_cached_kernels_leaves_numbas_compiler_unloaded(tmp_path):
 
     numba's own cache load first refreshes its whole target context (every registry of
     implementations: numba.np.linalg, arraymath, the typed containers...), which only a
-    compile needs; the package's cache loads without it (_jit._CheckedFunctionCache). A
-    four-axle run on the shipped kernels loads none of those modules and steps as usual.
+    compile needs; the package's cache loads without it (_jit._CheckedFunctionCache). It
+    also imports the module of every function a kernel inlined, for globals that compiled
+    code does not read (numba.np.arrayobj for the array copies; _jit._rebuild_environment
+    does not). A four-axle run, recorded, on the shipped kernels loads none of those modules
+    and steps as usual.
     """
     env = {k: v for k, v in os.environ.items()
            if k not in ('NUMBA_CACHE_DIR', 'BOGIE_SIM_NUMBA_CACHE_DIR', sk.DISABLE_ENV)}
@@ -88,9 +91,11 @@ def test_a_start_on_cached_kernels_leaves_numbas_compiler_unloaded(tmp_path):
     code = ('import sys\n'
             'from bogie_sim_ros.physics import Simulation\n'
             'sim = Simulation.from_params_file("config/four_axle_vehicle.yaml")\n'
-            'sim.step(); sim.advance(0.05)\n'
+            'from bogie_sim_ros.analysis.sampling import record_run\n'
+            'sim.step(); record_run(sim, 0.05, 1000.0)\n'
             'print(sim.time, sorted(m for m in ("numba.np.linalg", "numba.np.arraymath",\n'
-            '                                   "numba.typed.typeddict") if m in sys.modules))\n')
+            '                                   "numba.typed.typeddict", "numba.np.arrayobj",\n'
+            '                                   "numba.cpython.unicode") if m in sys.modules))\n')
     out = subprocess.run([sys.executable, '-c', code], env=env, cwd=REPO, check=True,
                          capture_output=True, text=True, timeout=900).stdout.split()
     assert float(out[0]) == pytest.approx(0.051)      # 1 + 50 steps of 1 ms

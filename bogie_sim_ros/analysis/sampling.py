@@ -12,14 +12,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from ..physics import model as mdl
 from ..physics.brake_actuator import S_AIR, S_PRESSURE
 from ..physics.errors import SimulationError
-from ..physics.simulation_state import is_skid, track_lateral_displacement
+from ..physics.simulation_state import track_lateral_displacements
 from ..physics.speed_sensor import S_COUNT, S_OMEGA
 
-__all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'columns',
-           'record_run', 'sample']
+__all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'Recorder',
+           'columns', 'record_run', 'sample']
 
 # Per wheelset i, column ``wheelset_<i>_<quantity>`` (the documented CSV columns of
 # ``bogie_sim run`` first).
@@ -73,36 +75,81 @@ def columns(num_wheelsets: int) -> list[str]:
     return cols
 
 
+class Recorder:
+    """Rows of :func:`columns` of a simulation at many instants.
+
+    :meth:`take` copies the state arrays as they are (a few array copies); :meth:`rows`
+    derives the columns of all samples at once, in whole-array operations, then gives them as
+    Python numbers (ints for ``skid`` and ``sensor_pulse_count``): a record samples every few
+    steps, and building each row field by field cost as much as the steps between.
+    """
+
+    def __init__(self, sim):
+        self._sim = sim
+        self._time, self._q, self._u, self._out, self._AS, self._SS = [], [], [], [], [], []
+        self._x0 = []   # the start positions the distances are counted from (a reset renews them)
+
+    def __len__(self):
+        """Return the number of samples taken."""
+        return len(self._time)
+
+    def take(self) -> None:
+        """Sample the simulation now."""
+        sim, plant = self._sim, self._sim.plant.data
+        self._time.append(sim.time)
+        self._x0.append(sim.x0)
+        self._q.append(sim.state.q.copy())
+        self._u.append(sim.state.u.copy())
+        self._out.append(sim.state.out.copy())
+        self._AS.append(plant.AS.copy())
+        self._SS.append(plant.SS.copy())
+
+    def rows(self) -> list[list[float]]:
+        """Return the samples as rows of :func:`columns` (SI units)."""
+        if not self._time:
+            return []
+        sim = self._sim
+        nw, P, params = sim.num_wheelsets, sim.model.P, sim.params
+        q, u, out = np.array(self._q), np.array(self._u), np.array(self._out)
+        AS, SS = np.array(self._AS), np.array(self._SS)
+        x0 = np.array(self._x0)
+        cols = [np.array(self._time)]
+        for i in range(nw):
+            b, o = mdl.NQB * i, out[:, i]
+            V, x, slip = u[:, b + mdl.IX], q[:, b + mdl.IX], o[:, mdl.O_SLIP]
+            # is_skid of each sample
+            skid = (slip > params['skid_slip_threshold']) & \
+                (V > params['adhesion.reference_speed_min'])
+            cols += [V, u[:, b + mdl.ISPIN], track_lateral_displacements(q[:, b + mdl.IY], x, P),
+                     q[:, b + mdl.IYAW], o[:, mdl.O_TB], o[:, mdl.O_FX] + o[:, mdl.O_FX + 1],
+                     skid, x - x0[:, i], slip, o[:, mdl.O_N], o[:, mdl.O_N + 1], o[:, mdl.O_NF],
+                     o[:, mdl.O_NF + 1]]
+        b = mdl.NQB * sim.sprung_body_index()
+        cols += [track_lateral_displacements(q[:, b + mdl.IY], q[:, b + mdl.IX], P),
+                 u[:, b + mdl.IX]]
+        for i in range(nw):
+            cols += [AS[:, i, S_PRESSURE], AS[:, i, S_AIR], SS[:, i, S_OMEGA],
+                     SS[:, i, S_COUNT]]
+        for i in range(nw):
+            cols += [out[:, i, mdl.O_MU], out[:, i, mdl.O_MU + 1]]
+        rows = np.stack(cols, axis=1).astype(float).tolist()
+        ints = [k for k, name in enumerate(columns(nw))
+                if name.endswith(('_skid', '_sensor_pulse_count'))]
+        for row in rows:
+            for k in ints:
+                row[k] = int(row[k])
+        return rows
+
+
 def sample(sim) -> list[float]:
     """Return one row of :func:`columns` for the current state of ``sim``.
 
     The numbers of the :attr:`~.physics.simulation.Simulation.wheelsets` snapshots (a test
-    holds the two equal), read from the state arrays as Python floats in one call per array:
-    a snapshot object per wheelset costs as much as two or three steps, and a record samples
-    every few steps.
+    holds the two equal), through :class:`Recorder`.
     """
-    nw = sim.num_wheelsets
-    q, u, out = sim.state.q.tolist(), sim.state.u.tolist(), sim.state.out.tolist()
-    plant = sim.plant.data
-    pressure, air = plant.AS[:, S_PRESSURE].tolist(), plant.AS[:, S_AIR].tolist()
-    omega, count = plant.SS[:, S_OMEGA].tolist(), plant.SS[:, S_COUNT].tolist()
-    P, x0, params = sim.model.P, sim.x0.tolist(), sim.params
-    row = [sim.time]
-    for i in range(nw):
-        b, o = mdl.NQB * i, out[i]
-        V, x = u[b + mdl.IX], q[b + mdl.IX]
-        slip = o[mdl.O_SLIP]
-        row += [V, u[b + mdl.ISPIN], track_lateral_displacement(q[b + mdl.IY], x, P),
-                q[b + mdl.IYAW], o[mdl.O_TB], o[mdl.O_FX] + o[mdl.O_FX + 1],
-                int(is_skid(slip, V, params)), float(x - x0[i]), slip,
-                o[mdl.O_N], o[mdl.O_N + 1], o[mdl.O_NF], o[mdl.O_NF + 1]]
-    _, frame_velocity = sim.frame_state()
-    row += [sim.frame_lateral_displacement(), float(frame_velocity[0])]
-    for i in range(nw):
-        row += [pressure[i], air[i], omega[i], int(count[i])]
-    for i in range(nw):
-        row += [out[i][mdl.O_MU], out[i][mdl.O_MU + 1]]
-    return row
+    recorder = Recorder(sim)
+    recorder.take()
+    return recorder.rows()[0]
 
 
 def record_run(sim, duration: float, rate: float,
@@ -115,13 +162,14 @@ def record_run(sim, duration: float, rate: float,
     """
     n_samples = round(duration * rate)
     period = 1.0 / rate
-    rows = [sample(sim)]
+    recorder = Recorder(sim)
+    recorder.take()
     try:
         for k in range(n_samples):
             sim.advance(period)
-            rows.append(sample(sim))
+            recorder.take()
             if progress is not None and k % 50 == 0:
                 progress((k + 1) / n_samples)
     except SimulationError:
         pass  # sim.fault holds it
-    return columns(sim.num_wheelsets), rows
+    return columns(sim.num_wheelsets), recorder.rows()

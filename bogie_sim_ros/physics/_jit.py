@@ -7,9 +7,11 @@ the compiled path against, and what runs where numba cannot be installed.
 """
 import contextlib
 import hashlib
+import io
 import logging
 import os
 import pickle
+import sys
 import uuid
 
 from . import shipped_kernels
@@ -61,6 +63,7 @@ if CPU_NAME is not None:
 
 
 if _numba is not None:
+    from numba.core import environment as _environment
     from numba.core.caching import (
         CompileResultCacheImpl,
         FunctionCache,
@@ -106,6 +109,37 @@ if _numba is not None:
             super().__init__(f'{path}: {reason}')
             self.path, self.reason = path, reason
 
+    def _rebuild_environment(modname, consts, env_name):
+        """Return the environment of a cached kernel without importing its module.
+
+        numba's own rebuild (``numba.core.environment._rebuild_env``) imports the module that
+        defined the function, to give the environment that module's globals. Compiled
+        (nopython) code reads only the environment's constants (numba's
+        ``EnvironmentManager.read_const``); the globals serve object mode, which no kernel
+        here uses. The modules are mostly numba's implementations of what a kernel inlined
+        (arrays, sorting, strings), which nothing else of a run imports. A module already
+        imported gives its globals, as in numba's.
+        """
+        env = _environment.lookup_environment(env_name)
+        if env is not None:
+            return env
+        module = sys.modules.get(modname)
+        env = _environment.Environment(module.__dict__ if module is not None
+                                       else {'__name__': modname})
+        env.consts[:] = consts
+        env.env_name = env_name
+        _environment.Environment._memo[env_name] = env
+        return env
+
+    class _KernelUnpickler(pickle.Unpickler):
+        """numba's cache data, with the environments rebuilt by :func:`_rebuild_environment`."""
+
+        def find_class(self, module, name):
+            """Return the class or function a pickle names (numba's environment rebuild ours)."""
+            if module == 'numba.core.environment' and name == '_rebuild_env':
+                return _rebuild_environment
+            return super().find_class(module, name)
+
     class _CheckedCacheFile(IndexDataCacheFile):
         """numba's index/data files, each data file headed by a SHA-256 of its content.
 
@@ -140,7 +174,7 @@ if _numba is not None:
             if (blob[:head] != self._MAGIC
                     or blob[head:head + 32] != hashlib.sha256(payload).digest()):
                 raise _DamagedEntryError(path, 'checksum mismatch')
-            return pickle.loads(payload)
+            return _KernelUnpickler(io.BytesIO(payload)).load()
 
         def _load_index(self):
             try:

@@ -77,6 +77,7 @@ from .model_bodies import (
     table_interp_held,
     table_outside,
     track_shift,
+    track_shifts,
     wheelset_constraints,
 )
 from .model_contacts import (
@@ -245,6 +246,7 @@ __all__ = [
     'table_interp_held',
     'table_outside',
     'track_shift',
+    'track_shifts',
     'trial_state',
     'vehicle_topology',
     'wheelset_constraints',

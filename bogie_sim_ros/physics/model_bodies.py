@@ -8,6 +8,8 @@ generalised force of a brake torque. Paper section 4.1; :func:`model.assemble` c
 """
 import math
 
+import numpy as np
+
 from . import contact_geometry as cg
 from ._jit import njit
 from .contact_table import yaw_of_u
@@ -97,6 +99,18 @@ def track_shift(x, P):
     s = math.sin(math.pi * xi)
     k = math.pi / length
     return 0.5 * a * (1.0 - c), 0.5 * a * k * s, 0.5 * a * k * k * c
+
+
+@njit
+def track_shifts(x, P):
+    """Return the lateral position of the rails (m) at each travel position of x (m,), m.
+
+    The first value of :func:`track_shift`, element by element.
+    """
+    shift = np.empty(x.shape[0])
+    for k in range(x.shape[0]):
+        shift[k] = track_shift(x[k], P)[0]
+    return shift
 
 
 @njit

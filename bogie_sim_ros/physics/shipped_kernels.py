@@ -135,17 +135,19 @@ def merge_shipped(bundle: str, cache_dir: str) -> int:
 
 # ------------------------------------------------------------------------------ the builder
 _FIRST_STEPS = ('from bogie_sim_ros.physics import Simulation\n'
+                'from bogie_sim_ros.analysis.sampling import record_run\n'
                 'sim = Simulation.from_params_file({path!r})\n'
-                'sim.step(); sim.advance(10 * sim.dt); sim.wheelset_arrays()\n')
+                'sim.step(); sim.advance(10 * sim.dt); sim.wheelset_arrays()\n'
+                'record_run(sim, 3 * sim.dt, 1.0 / sim.dt)\n')
 
 
 def _build_steps(config_dir):
     """Return the commands whose compiles the bundle holds: (what, argv).
 
-    The node's preparation (the defaults), then each parameter file's first steps; a WSP test
-    scenario (a file with a ``wsp_test`` section) is run as ``bogie_sim wsp-test`` runs it (the
-    reference stop and the stop under the example controller). A programme of such scenarios
-    (not a parameter file) adds nothing of its own.
+    The node's preparation (the defaults), then each parameter file's first steps, recorded as
+    ``bogie_sim run`` records them; a WSP test scenario (a file with a ``wsp_test`` section) is
+    run as ``bogie_sim wsp-test`` runs it (the reference stop and the stop under the example
+    controller). A programme of such scenarios (not a parameter file) adds nothing of its own.
     """
     import yaml
 

@@ -12,7 +12,7 @@ import numpy as np
 from . import model as mdl
 
 __all__ = ['BodyState', 'StateAccess', 'WheelsetSamples', 'WheelsetState', 'is_skid',
-           'track_lateral_displacement']
+           'track_lateral_displacement', 'track_lateral_displacements']
 
 
 @dataclass
@@ -78,6 +78,11 @@ def track_lateral_displacement(y, x, P):
     shift, ``model.track_shift``). What the lateral_displacement topic and CSV column give.
     """
     return float(y - mdl.track_shift(x, P)[0])
+
+
+def track_lateral_displacements(y, x, P):
+    """Return :func:`track_lateral_displacement` of arrays y, x (m,) of m: (m,), m."""
+    return np.asarray(y, dtype=float) - mdl.track_shifts(np.ascontiguousarray(x, dtype=float), P)
 
 
 def is_skid(slip_ratio, speed, params):
@@ -210,6 +215,10 @@ class StateAccess:
         names = self.model.body_names
         return 'car_body' if 'car_body' in names else 'frame'
 
+    def sprung_body_index(self):
+        """Return the index of the frame's body (the sprung mass; the four-axle car body)."""
+        return self.model.body_index(self._sprung_body())
+
     def frame_lateral_displacement(self):
         """Return the lateral displacement of the frame from the track centreline, m.
 
@@ -223,7 +232,7 @@ class StateAccess:
 
         The frame is the sprung mass; the car body of the four-axle vehicle.
         """
-        b = mdl.NQB * self.model.body_index(self._sprung_body())
+        b = mdl.NQB * self.sprung_body_index()
         return self.state.q[b:b + 6].copy(), self.state.u[b:b + 6].copy()
 
 
