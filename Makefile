@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-hour lint bench validation-table install clean
+.PHONY: run test test-hour lint bench validation-table install bytecode clean
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "Python 3.11 or newer is needed, found " + sys.version.split()[0])'
@@ -21,24 +21,30 @@ $(STAMP): setup.py package.xml | $(BIN)/python
 	$(BIN)/bogie_sim_node --prepare
 	@touch $@
 
-install: $(STAMP)
+install: $(STAMP) bytecode
 
-run: $(STAMP)
+# The package's bytecode, written even where PYTHONDONTWRITEBYTECODE is set (as pip writes it
+# for a package it installs): an editable install's modules would otherwise be compiled from
+# source at every start of a node or a run. Only stale files are rewritten.
+bytecode: $(STAMP)
+	@$(BIN)/python -m compileall -q bogie_sim_ros
+
+run: $(STAMP) bytecode
 	$(BIN)/bogie_sim_node $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check bogie_sim_ros test
 
-test: $(STAMP) lint
+test: $(STAMP) bytecode lint
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 # one hour of simulated time of random ordinary commands on every shipped model, zero halts;
 # then the property tests' random search (hypothesis, not derandomised)
-test-hour: $(STAMP)
+test-hour: $(STAMP) bytecode
 	$(BIN)/python -m pytest -m hour test/test_soak_hour.py $(PYTEST_ARGS)
 	HYPOTHESIS_PROFILE=random $(BIN)/python -m pytest test/test_properties.py test/test_kalker.py test/test_creep.py test/test_hertz.py $(PYTEST_ARGS)
 
-bench: $(STAMP)
+bench: $(STAMP) bytecode
 	$(BIN)/python -m bogie_sim_ros.benchmarks $(ARGS)
 
 validation-table: $(STAMP)
