@@ -3,10 +3,11 @@ import json
 import math
 import os
 from pathlib import Path
+import time
 
 import numpy as np
 
-__all__ = ['REPO', 'Report', 'config_path', 'load_average', 'percentile']
+__all__ = ['REPO', 'Report', 'config_path', 'load_average', 'percentile', 'reference_loop']
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -70,6 +71,23 @@ def _format(value):
 def percentile(samples, p: float) -> float:
     """Return the ``p``-th percentile of ``samples``."""
     return float(np.percentile(np.asarray(samples, dtype=float), p))
+
+
+def reference_loop(repeats: int = 3) -> float:
+    """Return the CPU seconds of a fixed interpreter workload (the minimum of ``repeats``).
+
+    5 million additions in a Python loop: the machine's speed at the moment, which the load
+    average does not show on a virtual machine whose host slows it down (no steal time is
+    reported). Compare figures of two runs only at a similar value.
+    """
+    best = float('inf')
+    for _ in range(repeats):
+        t0 = time.thread_time()
+        total = 0
+        for i in range(5_000_000):
+            total += i
+        best = min(best, time.thread_time() - t0)
+    return best
 
 
 def load_average() -> float:

@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from .common import REPO, Report, load_average
+from .common import REPO, Report, load_average, reference_loop
 
 __all__ = ['bench_first_stage', 'main', 'paper_cases']
 
@@ -108,8 +108,10 @@ def main(argv=None):
         ap.error('--first-stage TREE (or BOGIE_SIM_FIRST_STAGE) is needed')
     rep = Report()
     rep.add('load_average_1min', load_average())
+    rep.add('reference_loop_s', reference_loop(), 's')
     bench_first_stage(rep, args.first_stage, args.duration, args.repeats, args.case)
     rep.add('load_average_1min_after', load_average())
+    rep.add('reference_loop_s_after', reference_loop(), 's')
     if args.json:
         rep.write_json(args.json)
     return 0

@@ -25,7 +25,7 @@ import argparse
 import os
 
 from .baseline import bench_baseline
-from .common import Report, load_average
+from .common import Report, load_average, reference_loop
 from .first_stage import bench_first_stage
 from .first_start import bench_first_start
 from .offline import (
@@ -80,6 +80,7 @@ def main(argv=None):
     cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
     rep.add('cores', cores)
     rep.add('load_average_1min', load_average())
+    rep.add('reference_loop_s', reference_loop(), 's')
     if not args.node_only:
         Simulation = bench_startup(rep)
         if args.cold:
@@ -106,6 +107,7 @@ def main(argv=None):
         if not args.no_loaded:
             bench_node(rep, args.node_duration, prefix, loaded=True, params=params,
                        params_file=args.node_params_file)
+    rep.add('reference_loop_s_after', reference_loop(), 's')
     if args.json:
         rep.write_json(args.json)
     return 0
