@@ -189,7 +189,7 @@ def test_wheelset_samples_are_the_wheelset_arrays_of_each_instant():
         speed = samples.take()
         want.append(sim.wheelset_arrays())
         assert np.array_equal(speed, want[-1]['speed'])
-        assert np.array_equal(samples.last_sensor_angular_velocity(),
+        assert np.array_equal(sim.plant.sensor_angular_velocities(),
                               want[-1]['sensor_angular_velocity'])
     got = samples.arrays()
     assert len(samples) == 4 and set(got) == set(want[0])

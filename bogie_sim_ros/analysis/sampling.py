@@ -15,10 +15,8 @@ from collections.abc import Callable
 import numpy as np
 
 from ..physics import model as mdl
-from ..physics.brake_actuator import S_AIR, S_PRESSURE
 from ..physics.errors import SimulationError
 from ..physics.simulation_state import track_lateral_displacements
-from ..physics.speed_sensor import S_COUNT, S_OMEGA
 
 __all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'Recorder',
            'columns', 'record_run', 'sample']
@@ -78,42 +76,36 @@ def columns(num_wheelsets: int) -> list[str]:
 class Recorder:
     """Rows of :func:`columns` of a simulation at many instants.
 
-    :meth:`take` copies the state arrays as they are (a few array copies); :meth:`rows`
-    derives the columns of all samples at once, in whole-array operations, then gives them as
-    Python numbers (ints for ``skid`` and ``sensor_pulse_count``): a record samples every few
-    steps, and building each row field by field cost as much as the steps between.
+    Each :meth:`take` is one sample of the simulation's
+    :class:`~bogie_sim_ros.physics.simulation_state.WheelsetSamples` (a few array copies);
+    :meth:`rows` derives the columns of all samples at once, in whole-array operations, then
+    gives them as Python numbers (ints for ``skid`` and ``sensor_pulse_count``): a record
+    samples every few steps, and building each row field by field cost as much as the steps
+    between.
     """
 
     def __init__(self, sim):
         self._sim = sim
-        self._time, self._q, self._u, self._out, self._AS, self._SS = [], [], [], [], [], []
-        self._x0 = []   # the start positions the distances are counted from (a reset renews them)
+        self._samples = sim.wheelset_samples()
 
     def __len__(self):
         """Return the number of samples taken."""
-        return len(self._time)
+        return len(self._samples)
 
     def take(self) -> None:
         """Sample the simulation now."""
-        sim, plant = self._sim, self._sim.plant.data
-        self._time.append(sim.time)
-        self._x0.append(sim.x0)
-        self._q.append(sim.state.q.copy())
-        self._u.append(sim.state.u.copy())
-        self._out.append(sim.state.out.copy())
-        self._AS.append(plant.AS.copy())
-        self._SS.append(plant.SS.copy())
+        self._samples.take()
 
     def rows(self) -> list[list[float]]:
         """Return the samples as rows of :func:`columns` (SI units)."""
-        if not self._time:
+        if not len(self._samples):
             return []
         sim = self._sim
         nw, P, params = sim.num_wheelsets, sim.model.P, sim.params
-        q, u, out = np.array(self._q), np.array(self._u), np.array(self._out)
-        AS, SS = np.array(self._AS), np.array(self._SS)
-        x0 = np.array(self._x0)
-        cols = [np.array(self._time)]
+        s = self._samples.stacked()
+        q, u, out, x0 = s['q'], s['u'], s['out'], s['x0']
+        plant = sim.plant.outputs_of(s['actuator_state'], s['sensor_state'])
+        cols = [s['time']]
         for i in range(nw):
             b, o = mdl.NQB * i, out[:, i]
             V, x, slip = u[:, b + mdl.IX], q[:, b + mdl.IX], o[:, mdl.O_SLIP]
@@ -128,8 +120,7 @@ class Recorder:
         cols += [track_lateral_displacements(q[:, b + mdl.IY], q[:, b + mdl.IX], P),
                  u[:, b + mdl.IX]]
         for i in range(nw):
-            cols += [AS[:, i, S_PRESSURE], AS[:, i, S_AIR], SS[:, i, S_OMEGA],
-                     SS[:, i, S_COUNT]]
+            cols += [plant[name][:, i] for name in PLANT_QUANTITIES]
         for i in range(nw):
             cols += [out[:, i, mdl.O_MU], out[:, i, mdl.O_MU + 1]]
         rows = np.stack(cols, axis=1).astype(float).tolist()

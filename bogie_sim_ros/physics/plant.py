@@ -14,7 +14,7 @@ torque into the step's brake command, for the pneumatic wheelsets only) and
 import numpy as np
 
 from ._jit import JIT_ENABLED, njit
-from .brake_actuator import S_AIR, S_PRESSURE, S_SIZE, BrakeActuators, actuator_step
+from .brake_actuator import S_AIR, S_PRESSURE, BrakeActuators, actuator_step
 from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
 from .speed_sensor import S_COUNT, S_OMEGA, SpeedSensors, sensor_step
 
@@ -110,22 +110,26 @@ class Plant:
                 'brake_air_used': self.data.AS[:, S_AIR].copy(),
                 'sensor_angular_velocity': self.data.SS[:, S_OMEGA].copy()}
 
-    def outputs_sample(self):
-        """Return copies of the state :meth:`outputs_arrays` reads (for :meth:`outputs_of`)."""
-        return self.data.AS.copy(), self.data.SS[:, S_OMEGA].copy()
-
-    def outputs_of(self, samples):
-        """Return :meth:`outputs_arrays` of a list of :meth:`outputs_sample` results, (n, nw)."""
-        n, nw = len(samples), self.actuators.num_wheelsets
-        AS = np.array([s[0] for s in samples]) if n else np.empty((0, nw, S_SIZE))
-        omega = np.array([s[1] for s in samples]) if n else np.empty((0, nw))
-        return {'brake_cylinder_pressure': AS[:, :, S_PRESSURE], 'brake_air_used': AS[:, :, S_AIR],
-                'sensor_angular_velocity': omega}
+    def state_copies(self):
+        """Return copies of the actuators' and the sensors' states (for :meth:`outputs_of`)."""
+        return self.data.AS.copy(), self.data.SS.copy()
 
     @staticmethod
-    def sensor_angular_velocity_of(sample):
-        """Return the sensors' outputs (nw,) of one :meth:`outputs_sample`, rad/s (a copy)."""
-        return sample[1].copy()
+    def outputs_of(actuator_states, sensor_states):
+        """Return the plant's outputs of stacked :meth:`state_copies`, (n, nw) each (SI).
+
+        ``brake_cylinder_pressure``, ``brake_air_used``, ``sensor_angular_velocity`` (as
+        :meth:`outputs_arrays`) and ``sensor_pulse_count``; ``actuator_states``,
+        ``sensor_states``: (n, nw, slots).
+        """
+        return {'brake_cylinder_pressure': actuator_states[:, :, S_PRESSURE],
+                'brake_air_used': actuator_states[:, :, S_AIR],
+                'sensor_angular_velocity': sensor_states[:, :, S_OMEGA],
+                'sensor_pulse_count': sensor_states[:, :, S_COUNT]}
+
+    def sensor_angular_velocities(self):
+        """Return the tooth-wheel sensors' last samples (nw,), rad/s (a copy)."""
+        return self.data.SS[:, S_OMEGA].copy()
 
     def wheelset_outputs(self, i):
         """Return the plant's fields of wheelset i's ``WheelsetState`` (SI)."""

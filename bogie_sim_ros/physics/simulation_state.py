@@ -237,57 +237,76 @@ class StateAccess:
 
 
 class WheelsetSamples:
-    """:meth:`StateAccess.wheelset_arrays` at many instants, for a few array copies each.
+    """The state of a simulation at many instants, for a few array copies each.
 
-    :meth:`take` copies the wheelsets' rows of the state, the per-wheelset outputs and the
-    plant's state as they are (one array copy each); :meth:`arrays` sorts them into the
-    fields of ``wheelset_arrays`` once, at the end, with the sample axis first: (n, nw) and
-    (n, nw, 2). A sampler that reads every tick of a long run (the WSP test: every 10 ms of
-    a stop) thus pays for the field extraction once, in whole-array operations.
+    :meth:`take` copies the state vectors, the per-wheelset outputs and the plant's states
+    as they are (one array copy each); :meth:`arrays` gives the fields of
+    :meth:`StateAccess.wheelset_arrays` of every sample, sample axis first, derived once in
+    whole-array operations; :meth:`stacked` the copies themselves (the offline record's
+    columns, ``analysis.sampling``). A sampler that reads every tick of a long run (the WSP
+    test: every 10 ms of a stop) thus pays for the field extraction once.
     """
 
     def __init__(self, sim):
         self._sim = sim
         self.num_wheelsets = sim.num_wheelsets
         self._end = mdl.NQB * self.num_wheelsets   # the wheelsets' coordinates come first
-        self._x, self._u, self._out, self._plant = [], [], [], []
+        self._time, self._x0, self._q, self._u, self._out = [], [], [], [], []
+        self._actuator, self._sensor = [], []
 
     def __len__(self):
         """Return the number of samples taken."""
-        return len(self._u)
+        return len(self._time)
 
     def take(self):
         """Sample now; return the wheelsets' forward speeds (nw,) of this sample, m/s (a view)."""
-        state = self._sim.state
-        u = state.u[:self._end].copy()
+        sim = self._sim
+        state = sim.state
+        self._time.append(sim.time)
+        self._x0.append(sim.x0)   # replaced, never changed in place, by a reset
+        u = state.u.copy()
+        self._q.append(state.q.copy())
         self._u.append(u)
-        self._x.append(state.q[mdl.IX:self._end:mdl.NQB].copy())
         self._out.append(state.out.copy())
-        self._plant.append(self._sim.plant.outputs_sample())
-        return u[mdl.IX::mdl.NQB]
+        actuator, sensor = sim.plant.state_copies()
+        self._actuator.append(actuator)
+        self._sensor.append(sensor)
+        return u[mdl.IX:self._end:mdl.NQB]
 
-    def last_sensor_angular_velocity(self):
-        """Return the tooth-wheel sensors' outputs (nw,) at the last sample, rad/s (a copy)."""
-        return self._sim.plant.sensor_angular_velocity_of(self._plant[-1])
+    def stacked(self):
+        """Return the copies stacked, sample axis first (n may be 0).
+
+        ``time`` (n,) s; ``x0`` (n, nw) the wheelsets' start x the distances count from, m;
+        ``q``, ``u`` (n, nq); ``out`` (n, nw, O_SIZE); ``actuator_state``, ``sensor_state``
+        (n, nw, slots) for ``Plant.outputs_of``.
+        """
+        lists = {'time': self._time, 'x0': self._x0, 'q': self._q, 'u': self._u,
+                 'out': self._out, 'actuator_state': self._actuator,
+                 'sensor_state': self._sensor}
+        if self._time:
+            return {name: np.array(rows) for name, rows in lists.items()}
+        sim = self._sim
+        now = {'time': (), 'x0': sim.x0, 'q': sim.state.q, 'u': sim.state.u,
+               'out': sim.state.out, 'actuator_state': sim.plant.data.AS,
+               'sensor_state': sim.plant.data.SS}
+        return {name: np.empty((0, *np.shape(value))) for name, value in now.items()}
 
     def arrays(self):
         """Return the samples as the fields of ``wheelset_arrays``, sample axis first.
 
         (n, nw) and, for the pairs, (n, nw, 2); n may be 0.
         """
-        nw = self.num_wheelsets
-        if self._u:
-            u, out = np.array(self._u), np.array(self._out)
-            x = np.array(self._x)
-        else:
-            u, out = np.empty((0, self._end)), np.empty((0, nw, mdl.O_SIZE))
-            x = np.empty((0, nw))
-        arrays = {'speed': u[:, mdl.IX::mdl.NQB], 'angular_velocity': u[:, mdl.ISPIN::mdl.NQB],
-                  'position_x': x, 'slip_ratio': out[:, :, mdl.O_SLIP],
+        s = self.stacked()
+        q, u, out, end = s['q'], s['u'], s['out'], self._end
+        arrays = {'speed': u[:, mdl.IX:end:mdl.NQB],
+                  'angular_velocity': u[:, mdl.ISPIN:end:mdl.NQB],
+                  'position_x': q[:, mdl.IX:end:mdl.NQB], 'slip_ratio': out[:, :, mdl.O_SLIP],
                   'brake_torque': out[:, :, mdl.O_TB]}
         for name, slot in (('normal_loads', mdl.O_N), ('longitudinal_creep_forces', mdl.O_FX),
                            ('friction_coefficients', mdl.O_MU),
                            ('frictional_power', mdl.O_POWER)):
             arrays[name] = out[:, :, slot:slot + 2]
-        arrays.update(self._sim.plant.outputs_of(self._plant))
+        plant = self._sim.plant.outputs_of(s['actuator_state'], s['sensor_state'])
+        for name in ('brake_cylinder_pressure', 'brake_air_used', 'sensor_angular_velocity'):
+            arrays[name] = plant[name]
         return arrays

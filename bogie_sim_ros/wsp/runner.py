@@ -79,7 +79,7 @@ class _Trace:
 
     def sensor_angular_velocity(self):
         """Return the tooth-wheel sensors' outputs (nw,) at the last sample, rad/s."""
-        return self._samples.last_sensor_angular_velocity()
+        return self._sim.plant.sensor_angular_velocities()
 
     def arrays(self):
         ws = self._samples.arrays()
