@@ -82,6 +82,7 @@ class _Trace:
         return self._sim.plant.sensor_angular_velocities()
 
     def arrays(self):
+        """Return the trace: the keys of the class docstring, the tick axis last."""
         ws = self._samples.arrays()
         n, nw = len(self.time), self._samples.num_wheelsets
         sim = self._sim
