@@ -16,7 +16,7 @@ import numpy as np
 
 from ..physics import model as mdl
 from ..physics.errors import SimulationError
-from ..physics.simulation_state import track_lateral_displacements
+from ..physics.simulation_state import skid_flags, track_lateral_displacements
 
 __all__ = ['ADHESION_QUANTITIES', 'PLANT_QUANTITIES', 'WHEELSET_QUANTITIES', 'Recorder',
            'columns', 'record_run', 'sample']
@@ -109,9 +109,7 @@ class Recorder:
         for i in range(nw):
             b, o = mdl.NQB * i, out[:, i]
             V, x, slip = u[:, b + mdl.IX], q[:, b + mdl.IX], o[:, mdl.O_SLIP]
-            # is_skid of each sample
-            skid = (slip > params['skid_slip_threshold']) & \
-                (V > params['adhesion.reference_speed_min'])
+            skid = skid_flags(slip, V, params)
             cols += [V, u[:, b + mdl.ISPIN], track_lateral_displacements(q[:, b + mdl.IY], x, P),
                      q[:, b + mdl.IYAW], o[:, mdl.O_TB], o[:, mdl.O_FX] + o[:, mdl.O_FX + 1],
                      skid, x - x0[:, i], slip, o[:, mdl.O_N], o[:, mdl.O_N + 1], o[:, mdl.O_NF],

@@ -104,12 +104,6 @@ class Plant:
         self.sensors.reset(q[self.data.spin_index])
         self.data.clock[0] = 0.0
 
-    def outputs_arrays(self):
-        """Return :meth:`wheelset_outputs` of every wheelset as arrays (nw,), copies (SI)."""
-        return {'brake_cylinder_pressure': self.data.AS[:, S_PRESSURE].copy(),
-                'brake_air_used': self.data.AS[:, S_AIR].copy(),
-                'sensor_angular_velocity': self.data.SS[:, S_OMEGA].copy()}
-
     def state_copies(self):
         """Return copies of the actuators' and the sensors' states (for :meth:`outputs_of`)."""
         return self.data.AS.copy(), self.data.SS.copy()
@@ -118,8 +112,8 @@ class Plant:
     def outputs_of(actuator_states, sensor_states):
         """Return the plant's outputs of stacked :meth:`state_copies`, (n, nw) each (SI).
 
-        ``brake_cylinder_pressure``, ``brake_air_used``, ``sensor_angular_velocity`` (as
-        :meth:`outputs_arrays`) and ``sensor_pulse_count``; ``actuator_states``,
+        ``brake_cylinder_pressure``, ``brake_air_used``, ``sensor_angular_velocity`` and
+        ``sensor_pulse_count`` (as :meth:`wheelset_outputs`); ``actuator_states``,
         ``sensor_states``: (n, nw, slots).
         """
         return {'brake_cylinder_pressure': actuator_states[:, :, S_PRESSURE],

@@ -12,7 +12,7 @@ import numpy as np
 from . import model as mdl
 
 __all__ = ['BodyState', 'StateAccess', 'WheelsetSamples', 'WheelsetState', 'is_skid',
-           'track_lateral_displacement', 'track_lateral_displacements']
+           'skid_flags', 'track_lateral_displacement', 'track_lateral_displacements']
 
 
 @dataclass
@@ -85,14 +85,19 @@ def track_lateral_displacements(y, x, P):
     return np.asarray(y, dtype=float) - mdl.track_shifts(np.ascontiguousarray(x, dtype=float), P)
 
 
-def is_skid(slip_ratio, speed, params):
-    """Return True if a wheelset skids (the ``skid`` of its state).
+def skid_flags(slip_ratio, speed, params):
+    """Return whether a wheelset skids, element by element (floats or arrays alike).
 
     Its slip ratio is above ``skid_slip_threshold`` while its speed (m/s) is above
     ``adhesion.reference_speed_min``: below that speed the slip ratio says nothing.
     """
-    return bool(slip_ratio > params['skid_slip_threshold']
-                and speed > params['adhesion.reference_speed_min'])
+    return ((slip_ratio > params['skid_slip_threshold'])
+            & (speed > params['adhesion.reference_speed_min']))
+
+
+def is_skid(slip_ratio, speed, params):
+    """Return True if a wheelset skids (the ``skid`` of its state; :func:`skid_flags`)."""
+    return bool(skid_flags(slip_ratio, speed, params))
 
 
 class StateAccess:
@@ -115,21 +120,12 @@ class StateAccess:
         ``brake_cylinder_pressure``, ``brake_air_used``, ``sensor_angular_velocity``: (nw,);
         ``normal_loads``, ``longitudinal_creep_forces``, ``friction_coefficients``,
         ``frictional_power``: (nw, 2), (left, right). The same numbers as the snapshots, for
-        the cost of a few array copies instead of one snapshot object per wheelset (the WSP
-        test samples every 10 ms of a stop).
+        the cost of a few array copies instead of one snapshot object per wheelset: one sample
+        of :class:`WheelsetSamples`.
         """
-        end = mdl.NQB * self.num_wheelsets    # the wheelsets' coordinates come first
-        q, u, o = self.state.q, self.state.u, self.state.out
-        out = {'speed': u[mdl.IX:end:mdl.NQB].copy(),
-               'angular_velocity': u[mdl.ISPIN:end:mdl.NQB].copy(),
-               'position_x': q[mdl.IX:end:mdl.NQB].copy(), 'slip_ratio': o[:, mdl.O_SLIP].copy(),
-               'brake_torque': o[:, mdl.O_TB].copy()}
-        for name, slot in (('normal_loads', mdl.O_N), ('longitudinal_creep_forces', mdl.O_FX),
-                           ('friction_coefficients', mdl.O_MU),
-                           ('frictional_power', mdl.O_POWER)):
-            out[name] = o[:, slot:slot + 2].copy()
-        out.update(self.plant.outputs_arrays())
-        return out
+        samples = WheelsetSamples(self)
+        samples.take()
+        return {name: value[0] for name, value in samples.arrays().items()}
 
     def wheelset_samples(self):
         """Return a new :class:`WheelsetSamples` of this simulation (no sample taken yet)."""
