@@ -178,10 +178,12 @@ def test_the_array_force_chain_is_the_scalar_one_element_by_element():
     expected = [[act.torque_from_pressure(p, v) for p, v in zip(prow, vrow, strict=True)]
                 for prow, vrow in zip(pressure, speed, strict=True)]
     assert torque.tolist() == expected
-    assert len({round(t) for t in torque[:, 1]}) == 3 and torque[0, 0] == 0.0
+    assert torque[0, 0] == 0.0          # no pressure: the return spring holds the shoes off
     # a pressure per wheelset broadcast over samples of the speed
-    assert act.torques_from_pressures([FULL], speed[:, :1]).ravel().tolist() == \
-        [act.torque_from_pressure(FULL, v) for v in speed[:, 0]]
+    at_full = act.torques_from_pressures([FULL], speed[:, :1]).ravel()
+    assert at_full.tolist() == [act.torque_from_pressure(FULL, v) for v in speed[:, 0]]
+    # the speed matters: Karwatzki's shoe friction falls with the speed (brake.py)
+    assert at_full[0] > at_full[1] > at_full[2] > 0.0
 
 
 def test_free_air_used_counts_every_fill():
