@@ -397,11 +397,13 @@ def test_damaged_contact_table_is_rebuilt(tmp_path, caplog, how):
     assert cg.ContactTable.cached(geometry, **grid).build_time == 0.0
 
 
-def test_model_table_data_made_by_parts_is_the_whole_tables(tmp_path):
-    """The model table's look-up data made a few fields at a time is the whole table's.
+@pytest.mark.parametrize('rows', [1, 2, 3])
+def test_model_table_data_made_by_parts_is_the_whole_tables(tmp_path, monkeypatch, rows):
+    """The model table's look-up data made a few y node rows at a time is the whole table's.
 
-    (hermite_table_data of the whole table at once: each field's slopes depend on that field
-    alone.) The parts are what build_model_table streams to the cache.
+    (hermite_table_data of the whole table at once, bit for bit: a node's slopes read the
+    node values within model_table._SLOPE_REACH of it.) The parts are what build_model_table
+    streams to the cache; parts of 1, 2 and 3 rows put every node at a part's edge.
     """
     from bogie_sim_ros.physics import contact_geometry as cg
     from bogie_sim_ros.physics import model_table
@@ -409,8 +411,9 @@ def test_model_table_data_made_by_parts_is_the_whole_tables(tmp_path):
     geometry = cg.make_geometry('conical', 'UIC60')
     tab = cg.ContactTable.cached(geometry, y_max=0.004, n_y=9, yaw_max=0.01, n_yaw=3,
                                  cache_dir=str(tmp_path))
+    monkeypatch.setattr(model_table, '_ROWS_AT_ONCE', rows)
     parts = list(model_table._table_data_parts(tab))
-    assert len(parts) > 1
+    assert len(parts) == -(-9 // rows)
     np.testing.assert_array_equal(np.concatenate(parts), tab.data)
     np.testing.assert_array_equal(model_table._table_data(tab), tab.data)
 

@@ -89,7 +89,7 @@ def test_first_start_uses_the_shipped_table(tmp_path, monkeypatch):
     monkeypatch.setattr(cg.WheelsetGeometry, '__init__', refused)
     meta, data, geometry = mt.build_model_table(resolve_params({}))
     assert geometry is None
-    assert data.shape == (mt.N_MODEL_FIELDS * int(meta[2]) * int(meta[5]) * 9,)
+    assert data.shape == (int(meta[2]) * int(meta[5]) * 9, mt.N_MODEL_FIELDS)
     names = os.listdir(tmp_path / 'bogie_sim_ros')
     assert any(n.startswith('contact_table_') for n in names), names   # unpacked once
     assert any(n.startswith('model_table_') for n in names), names

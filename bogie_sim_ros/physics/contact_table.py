@@ -284,6 +284,10 @@ def jump_cells(branch):
 def hermite_table_data(nodes, dy, dyaw, jump_y, jump_yaw, nodes_dy=None, flange_fields=None):
     """Table data for :func:`table_lookup_kernel` from node values (fields, n_y, n_yaw).
 
+    Returns the (n_y n_yaw 9, fields) array the kernel reads: node by node (C order of y, then
+    yaw), the node's nine values (:func:`table_lookup_kernel`) one row each, every field in a
+    row.
+
     ``jump_y``, ``jump_yaw``: the two jump masks of :func:`jump_cells`; ``flange_fields`` (bool
     per field, default :data:`FLANGE_FIELDS`) says which fields take the second. ``nodes_dy``:
     the y-derivatives of the fields at the nodes from the direct solve (NaN where unknown),
@@ -314,7 +318,9 @@ def hermite_table_data(nodes, dy, dyaw, jump_y, jump_yaw, nodes_dy=None, flange_
         gn, gp = cell_slopes(g, dyaw, jp)
         out[..., K_DYPSI + 2 * a] = gn
         out[..., K_DYPSI + 2 * a + 1] = gp
-    return np.ascontiguousarray(out.reshape(-1))
+    # the fields last: a look-up reads the same rows of every field, contiguous (one cell is a
+    # few pages, and the sum over the fields runs in SIMD lanes)
+    return np.ascontiguousarray(np.moveaxis(out, 0, -1).reshape(-1, f.shape[0]))
 
 
 #: Status of a table node without a solution of its own (:meth:`ContactTable.build`).
@@ -384,7 +390,7 @@ class ContactTable:
 
     Attributes
     ----------
-    data : ndarray, flat float64
+    data : ndarray, float64, (n_y n_yaw 9, fields)
         Node data for :func:`table_lookup_kernel` (:func:`hermite_table_data`), made on first
         use.
     y0, dy, n_y : y grid (m).
@@ -576,24 +582,24 @@ class ContactTable:
 
 # bicubic Hermite table look-up --------------------------------------------------------------
 @njit(inline='always')
-def _cell_sum(data, k0, k1, u0, du0, u1, du1, v0, dv0, v1, dv1):
-    """Return the bicubic Hermite sum over the four corners of one cell of one field.
+def _cell_sum(data, f, k0, k1, u0, du0, u1, du1, v0, dv0, v1, dv1):
+    """Return the bicubic Hermite sum over the four corners of one cell of field ``f``.
 
-    Corner (0, 0) at ``data[k0]``, (1, 0) at ``data[k1]``, the (., 1) corners one node
-    (``_N_NODE`` values) further; each corner reads the slopes its own cell uses (``K_DY + a``,
+    Corner (0, 0) at row ``k0`` of ``data``, (1, 0) at row ``k1``, the (., 1) corners one node
+    (``_N_NODE`` rows) further; each corner reads the slopes its own cell uses (``K_DY + a``,
     ``K_DPSI + b``, ``K_DYPSI + 2 a + b``). ``u0, du0, u1, du1``: the y basis functions (or a
     derivative of them) of the values and slopes at the lower and upper y node, the slope
     ones times dy; ``v0, dv0, v1, dv1`` likewise in yaw.
     """
     n = _N_NODE
-    return (u0 * (v0 * data[k0] + dv0 * data[k0 + K_DPSI]
-                  + v1 * data[k0 + n] + dv1 * data[k0 + n + K_DPSI + 1])
-            + du0 * (v0 * data[k0 + K_DY] + dv0 * data[k0 + K_DYPSI]
-                     + v1 * data[k0 + n + K_DY] + dv1 * data[k0 + n + K_DYPSI + 1])
-            + u1 * (v0 * data[k1] + dv0 * data[k1 + K_DPSI]
-                    + v1 * data[k1 + n] + dv1 * data[k1 + n + K_DPSI + 1])
-            + du1 * (v0 * data[k1 + K_DY + 1] + dv0 * data[k1 + K_DYPSI + 2]
-                     + v1 * data[k1 + n + K_DY + 1] + dv1 * data[k1 + n + K_DYPSI + 3]))
+    return (u0 * (v0 * data[k0, f] + dv0 * data[k0 + K_DPSI, f]
+                  + v1 * data[k0 + n, f] + dv1 * data[k0 + n + K_DPSI + 1, f])
+            + du0 * (v0 * data[k0 + K_DY, f] + dv0 * data[k0 + K_DYPSI, f]
+                     + v1 * data[k0 + n + K_DY, f] + dv1 * data[k0 + n + K_DYPSI + 1, f])
+            + u1 * (v0 * data[k1, f] + dv0 * data[k1 + K_DPSI, f]
+                    + v1 * data[k1 + n, f] + dv1 * data[k1 + n + K_DPSI + 1, f])
+            + du1 * (v0 * data[k1 + K_DY + 1, f] + dv0 * data[k1 + K_DYPSI + 2, f]
+                     + v1 * data[k1 + n + K_DY + 1, f] + dv1 * data[k1 + n + K_DYPSI + 3, f]))
 
 
 @njit
@@ -610,10 +616,10 @@ def table_lookup_kernel(y, psi, y0, dy, ny, psi0, dpsi, npsi, data, values, dz, 
         dpsi`` (j < npsi) of the yaw nodes ``psi_j = yaw_of_u(u_j)``.
     yaw_fine, yaw_stretch : float
         The yaw grid's core half-width and stretch (:func:`yaw_grid`); 0, 0: uniform in yaw.
-    data : ndarray, float64, flat
-        Node data, C order (fields, ny, npsi, 9) (:func:`hermite_table_data`): per node the
-        value, then the y slope, the yaw slope and the cross derivative that each adjacent cell
-        uses (they differ only at the sides of a contact-jump cell).
+    data : ndarray, float64, (ny npsi 9, fields)
+        Node data (:func:`hermite_table_data`): per node (C order of y, then yaw) nine rows,
+        the value, then the y slope, the yaw slope and the cross derivative that each adjacent
+        cell uses (they differ only at the sides of a contact-jump cell); a field per column.
     values : ndarray (N_FIELDS,)
         Output: interpolated fields (layout ``F_*``).
     dz, droll : ndarray (5,)
@@ -662,13 +668,11 @@ def table_lookup_kernel(y, psi, y0, dy, ny, psi0, dpsi, npsi, data, values, dz, 
     a1, b1 = -2.0 * u2 * u + 3.0 * u2, (u2 * u - u2) * dy
     c0, d0 = 2.0 * v2 * v - 3.0 * v2 + 1.0, (v2 * v - 2.0 * v2 + v) * dpsi
     c1, d1 = -2.0 * v2 * v + 3.0 * v2, (v2 * v - v2) * dpsi
-    s_f = ny * npsi * _N_NODE
-    first = (i * npsi + j) * _N_NODE     # corner (0, 0) of the cell in field 0
-    row = npsi * _N_NODE                 # from corner (0, b) to (1, b)
+    k0 = (i * npsi + j) * _N_NODE        # the first row of corner (0, 0) of the cell
+    k1 = k0 + npsi * _N_NODE             # and of corner (1, 0)
     # every field the caller asks for: the model appends its own fields to the geometry ones
     for f in range(values.shape[0]):
-        k0 = f * s_f + first
-        values[f] = _cell_sum(data, k0, k0 + row, a0, b0, a1, b1, c0, d0, c1, d1)
+        values[f] = _cell_sum(data, f, k0, k1, a0, b0, a1, b1, c0, d0, c1, d1)
     # d/du, d2/du2 (and likewise v) of the basis
     ua0, ub0 = 6.0 * u2 - 6.0 * u, (3.0 * u2 - 4.0 * u + 1.0) * dy
     ua1, ub1 = -6.0 * u2 + 6.0 * u, (3.0 * u2 - 2.0 * u) * dy
@@ -682,14 +686,13 @@ def table_lookup_kernel(y, psi, y0, dy, ny, psi0, dpsi, npsi, data, values, dz, 
     # (d/du) g'' / g') / g'^2 with psi = g(u) (yaw_of_u)
     _p, g1, g2 = yaw_of_u(psi, yaw_fine, yaw_stretch)
     for f, d in ((F_Z, dz), (F_ROLL, droll)):
-        k0 = f * s_f + first
-        k1 = k0 + row
-        d[0] = _cell_sum(data, k0, k1, ua0, ub0, ua1, ub1, c0, d0, c1, d1) / dy
-        du1 = _cell_sum(data, k0, k1, a0, b0, a1, b1, va0, vb0, va1, vb1) / dpsi
+        d[0] = _cell_sum(data, f, k0, k1, ua0, ub0, ua1, ub1, c0, d0, c1, d1) / dy
+        du1 = _cell_sum(data, f, k0, k1, a0, b0, a1, b1, va0, vb0, va1, vb1) / dpsi
         d[1] = du1 / g1
-        d[2] = _cell_sum(data, k0, k1, uc0, ud0, uc1, ud1, c0, d0, c1, d1) / (dy * dy)
-        d[3] = _cell_sum(data, k0, k1, ua0, ub0, ua1, ub1, va0, vb0, va1, vb1) / (dy * dpsi * g1)
-        du2 = _cell_sum(data, k0, k1, a0, b0, a1, b1, vc0, vd0, vc1, vd1) / (dpsi * dpsi)
+        d[2] = _cell_sum(data, f, k0, k1, uc0, ud0, uc1, ud1, c0, d0, c1, d1) / (dy * dy)
+        d[3] = (_cell_sum(data, f, k0, k1, ua0, ub0, ua1, ub1, va0, vb0, va1, vb1)
+                / (dy * dpsi * g1))
+        du2 = _cell_sum(data, f, k0, k1, a0, b0, a1, b1, vc0, vd0, vc1, vd1) / (dpsi * dpsi)
         d[4] = (du2 - du1 * g2 / g1) / (g1 * g1)
     return flag
 

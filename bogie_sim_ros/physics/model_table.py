@@ -286,7 +286,7 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
     meta : ndarray (8,)
         y0, dy, n_y, yaw0, dyaw, n_yaw, yaw_fine, yaw_stretch of the grid (m, rad;
         :attr:`contact_table.ContactTable.meta`).
-    data : ndarray, flat
+    data : ndarray (n_y n_yaw 9, N_MODEL_FIELDS)
         Node data for :func:`contact_geometry.table_lookup_kernel` with
         :data:`N_MODEL_FIELDS` fields.
     geometry : WheelsetGeometry or None
@@ -346,9 +346,9 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
     # (the largest array of a first start) is made (the compact fields live on in tab)
     del gtab, gd, known, mech_dy
     meta = tab.meta
-    # the look-up data, the largest array of a first start, goes to the cache a few fields at a
-    # time, never whole in memory; the run maps it from there, as every later start does
-    streamed = Streamed(np.float64, (_table_data_size(tab),), _table_data_parts(tab))
+    # the look-up data, the largest array of a first start, goes to the cache a few node rows
+    # at a time, never whole in memory; the run maps it from there, as every later start does
+    streamed = Streamed(np.float64, _table_data_shape(tab), _table_data_parts(tab))
     if save_arrays(path, meta=meta, data=streamed):
         entry = _load_entry(path, n_y, n_yaw)
         if entry is not None:
@@ -359,36 +359,44 @@ def build_model_table(params, y_max=TABLE_Y_MAX, n_y=TABLE_N_Y, yaw_max=TABLE_YA
     return meta, data, geometry
 
 
-#: Fields of the model table made into look-up data at a time (_table_data): the temporaries
-#: of each field come on top of the whole table's data.
-_FIELDS_AT_ONCE = 2
+#: y node rows of the model table made into look-up data at a time (_table_data_parts): the
+#: temporaries of a part come on top of the whole table's node values.
+_ROWS_AT_ONCE = 16
+#: Nodes on each side of a node that its slopes read (contact_geometry.cell_slopes: the
+#: secants of the two cells on each side).
+_SLOPE_REACH = 2
 
 
-def _table_data_size(tab):
-    return tab.nodes.shape[0] * tab.n_y * tab.n_yaw * cg._N_NODE
+def _table_data_shape(tab):
+    return (tab.n_y * tab.n_yaw * cg._N_NODE, tab.nodes.shape[0])
 
 
 def _table_data_parts(tab):
-    """Yield ``tab.data`` (contact_geometry.hermite_table_data) a few fields at a time.
+    """Yield ``tab.data`` (contact_geometry.hermite_table_data) a few y node rows at a time.
 
-    The slopes of a field depend on that field alone, so the parts put together are the
-    whole table's data; the temporaries of the whole table at once (about twenty arrays of
-    its node values) would double the resident set of a first start.
+    The data is node by node (y, then yaw), so a part is the rows of a few y nodes, made from
+    the node values within :data:`_SLOPE_REACH` of them: the slopes of a node read no
+    further, so the parts put together are the whole table's data. The temporaries of the
+    whole table at once (about twenty arrays of its node values) would double the resident
+    set of a first start.
     """
-    n = tab.nodes.shape[0]
-    for f in range(0, n, _FIELDS_AT_ONCE):
-        part = slice(f, min(f + _FIELDS_AT_ONCE, n))
-        yield cg.hermite_table_data(tab.nodes[part], tab.dy, tab.dyaw, tab.jump_y,
-                                    tab.jump_yaw, tab.nodes_dy[part], tab.flange_fields[part])
+    rows_per_node = tab.n_yaw * cg._N_NODE
+    for a in range(0, tab.n_y, _ROWS_AT_ONCE):
+        b = min(a + _ROWS_AT_ONCE, tab.n_y)
+        lo, hi = max(0, a - _SLOPE_REACH), min(tab.n_y, b + _SLOPE_REACH)
+        part = cg.hermite_table_data(tab.nodes[:, lo:hi], tab.dy, tab.dyaw,
+                                     tab.jump_y[:, lo:hi - 1], tab.jump_yaw[:, lo:hi],
+                                     tab.nodes_dy[:, lo:hi], tab.flange_fields)
+        yield part[(a - lo) * rows_per_node:(b - lo) * rows_per_node]
 
 
 def _table_data(tab):
     """``tab.data`` in memory, made from :func:`_table_data_parts`."""
-    data = np.empty(_table_data_size(tab))
+    data = np.empty(_table_data_shape(tab))
     at = 0
     for part in _table_data_parts(tab):
-        data[at:at + part.size] = part
-        at += part.size
+        data[at:at + part.shape[0]] = part
+        at += part.shape[0]
     return data
 
 
@@ -403,10 +411,11 @@ _LOADED_MAX = 4
 def _load_entry(path, n_y, n_yaw):
     """Return the cached model table at ``path`` with ``data`` memory-mapped, or None.
 
-    Memory-mapped (cache.load_arrays): the table is ~85 MB for S1002 (65 fields on 301 x 33
-    nodes), and a run touches the pages of the cells it passes through only, so they alone
-    count in the node's resident set. An entry read before by this process, unchanged on
-    disk, is not read again (:data:`_LOADED`).
+    Memory-mapped (cache.load_arrays): the table is about 126 MB at the default grid
+    (:data:`N_MODEL_FIELDS` fields, nine values per node, on 301 x 97 nodes), and a run
+    touches the pages of the cells it passes through only, so they alone count in the node's
+    resident set. An entry read before by this process, unchanged on disk, is not read again
+    (:data:`_LOADED`).
     """
     try:
         st = os.stat(path)
@@ -424,11 +433,12 @@ def _load_entry(path, n_y, n_yaw):
 
 
 def _read_entry(path, n_y, n_yaw):
-    # the look-up kernel indexes data by the grid in meta, C order (fields, n_y, n_yaw, values
-    # per node): an entry of any other size would be read past its end, so load_arrays checks
-    # the shapes (values per node: contact_geometry._N_NODE, the value and its cell slopes).
+    # the look-up kernel indexes data by the grid in meta, rows in C order (n_y, n_yaw, values
+    # per node), a field per column: an entry of any other shape would be read past its end,
+    # so load_arrays checks the shapes (values per node: contact_geometry._N_NODE, the value and
+    # its cell slopes).
     entry = load_arrays(path, {'meta': (8,),
-                               'data': (N_MODEL_FIELDS * n_y * n_yaw * cg._N_NODE,)},
+                               'data': (n_y * n_yaw * cg._N_NODE, N_MODEL_FIELDS)},
                         mapped=('data',))
     if entry is not None and (entry['meta'][2], entry['meta'][5]) == (n_y, n_yaw):
         return entry
