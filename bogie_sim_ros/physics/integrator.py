@@ -149,38 +149,70 @@ def _brake_friction_torques(h, u, Bq, acc_cols, brake_torque, tau, W, bvec):
             break
 
 
+@njit(inline='always')
+def _brake_acts_on(model, k, b):
+    """Return True if wheelset k's brake torque acts on body b: its wheelset or its frame.
+
+    ``Bq[k]`` (:func:`model_bodies.brake_generalised_force`) is zero on every other body, so
+    is the solution of a block for it: those right-hand sides are left out of the block.
+    """
+    return k == b or model.wheelset_parent[k] == b
+
+
 @njit
-def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
+def _body_block(h, model, work, D, Q, u, b):
+    """Fill ``work.blk`` with body b's block of Eq. (4) and ``work.X`` with its right-hand sides.
+
+    Block ``M + h D + h^2 K``; right-hand sides in the order of
+    :func:`_body_blocks_and_schur`. Returns the body's constraint rows ``rc, rp``
+    (:func:`body_constraint_rows`), their count and the column of the first constraint
+    right-hand side (1 + the number of brakes acting on the body).
+    """
+    M, K, C, Bq, X, blk = work.M, work.K, work.C, work.Bq, work.X, work.blk
+    o = NQB * b
+    rc, rp = body_constraint_rows(Bq.shape[0], model.body_pitch_fixed, b)
+    cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+    for i in range(NQB):
+        ku = 0.0
+        for j in range(NQB):
+            blk[i, j] = M[o + i, o + j] + h * (D[o + i, o + j] + h * K[o + i, o + j])
+            ku += K[o + i, o + j] * u[o + j]
+        X[o + i, 0] = Q[o + i] - h * ku
+    nc = 1
+    for k in range(Bq.shape[0]):
+        if _brake_acts_on(model, k, b):
+            for i in range(NQB):
+                X[o + i, nc] = Bq[k, o + i]
+            nc += 1
+    for t in range(cnt):
+        r = nth_row(t, rc, rp)
+        for i in range(NQB):
+            X[o + i, nc + t] = C[r, o + i]
+    return rc, rp, cnt, nc
+
+
+@njit
+def _body_blocks_and_schur(h, model, work, D, Q, u):
     """Solve each body's block of Eq. (4), fill the Schur complement (:func:`_velocity_update`).
 
-    Each body's 6x6 block ``M + h D + h^2 K`` is solved for its right-hand sides (``Q - h K u``,
-    the unit brake torques, its own constraint rows' columns of ``C_q^T``) into ``work.X``; its
-    constraint rows of ``S = C_q A^-1 C_q^T`` and of ``C X_rhs - [Q_d, 0...]`` go to
-    ``work.schur`` and ``work.lam``. Returns False on a singular block.
+    Each body's 6x6 block ``M + h D + h^2 K`` is solved for its right-hand sides into
+    ``work.X``, in this order: ``Q - h K u``, the unit torques of the brakes that act on the
+    body (:func:`_brake_acts_on`, by wheelset), its own constraint rows' columns of ``C_q^T``.
+    Its constraint rows of ``S = C_q A^-1 C_q^T`` and of ``C X_rhs - [Q_d, 0...]`` (one column
+    per right-hand side of the whole system: Q, then one unit brake torque per wheelset, zero
+    where the brake does not act on the body) go to ``work.schur`` and ``work.lam``. Returns
+    False on a singular block.
     """
-    M, K, C, Qd, Bq = work.M, work.K, work.C, work.Qd, work.Bq
-    X, blk, S, L = work.X, work.blk, work.schur, work.lam
-    nw = Bq.shape[0]
+    C, Qd, X, S, L = work.C, work.Qd, work.X, work.schur, work.lam
+    nw = work.Bq.shape[0]
     m = C.shape[0]
-    pitch_fixed = model.body_pitch_fixed
     for r in range(m):
         for c in range(m):
             S[r, c] = 0.0
     for b in range(model.body_mass.shape[0]):
         o = NQB * b
-        rc, rp = body_constraint_rows(nw, pitch_fixed, b)
-        cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
-        for i in range(NQB):
-            ku = 0.0
-            for j in range(NQB):
-                blk[i, j] = M[o + i, o + j] + h * (D[o + i, o + j] + h * K[o + i, o + j])
-                ku += K[o + i, o + j] * u[o + j]
-            X[o + i, 0] = Q[o + i] - h * ku
-            for k in range(nw):
-                X[o + i, 1 + k] = Bq[k, o + i]
-            for t in range(cnt):
-                X[o + i, nr + t] = C[nth_row(t, rc, rp), o + i]
-        if not solve_block(blk, 0, X, o, NQB, nr + cnt):
+        rc, rp, cnt, nc = _body_block(h, model, work, D, Q, u, b)
+        if not solve_block(work.blk, 0, X, o, NQB, nc + cnt):
             return False
         # this body's rows of the Schur complement S lambda = C X_rhs - [Q_d, 0...]
         for t in range(cnt):
@@ -188,33 +220,58 @@ def _body_blocks_and_schur(h, model, work, D, Q, u, nr):
             for t2 in range(cnt):
                 acc = 0.0
                 for j in range(o, o + NQB):
-                    acc += C[r, j] * X[j, nr + t2]
+                    acc += C[r, j] * X[j, nc + t2]
                 S[r, nth_row(t2, rc, rp)] = acc
-            for c in range(nr):
-                acc = 0.0
-                for j in range(o, o + NQB):
-                    acc += C[r, j] * X[j, c]
-                L[r, c] = acc - (Qd[r] if c == 0 else 0.0)
+            acc = 0.0
+            for j in range(o, o + NQB):
+                acc += C[r, j] * X[j, 0]
+            L[r, 0] = acc - Qd[r]
+            c = 1
+            for k in range(nw):
+                if _brake_acts_on(model, k, b):
+                    acc = 0.0
+                    for j in range(o, o + NQB):
+                        acc += C[r, j] * X[j, c]
+                    L[r, 1 + k] = acc
+                    c += 1
+                else:
+                    L[r, 1 + k] = 0.0
     return True
 
 
 @njit
-def _accelerations(model, X, L, nr, acc_cols):
+def _accelerations(model, X, L, acc_cols):
     """Fill ``acc_cols`` with the accelerations per right-hand side, ``a = X_rhs - X_C lambda``.
 
-    Body by body: :func:`_body_blocks_and_schur` gave X, the Schur solve lambda in L.
+    Body by body: :func:`_body_blocks_and_schur` gave X (its column order), the Schur solve
+    lambda in L; a brake that does not act on a body gives it no acceleration.
     """
     nw, pitch_fixed = model.wheelset_parent.shape[0], model.body_pitch_fixed
     for b in range(model.body_mass.shape[0]):
         o = NQB * b
         rc, rp = body_constraint_rows(nw, pitch_fixed, b)
         cnt = (2 if rc >= 0 else 0) + (1 if rp >= 0 else 0)
+        nc = 1
+        for k in range(nw):
+            if _brake_acts_on(model, k, b):
+                nc += 1
         for j in range(o, o + NQB):
-            for c in range(nr):
-                v = X[j, c]
-                for t in range(cnt):
-                    v -= X[j, nr + t] * L[nth_row(t, rc, rp), c]
-                acc_cols[j, c] = v
+            v = X[j, 0]
+            for t in range(cnt):
+                v -= X[j, nc + t] * L[nth_row(t, rc, rp), 0]
+            acc_cols[j, 0] = v
+        c = 1
+        for k in range(nw):
+            if _brake_acts_on(model, k, b):
+                for j in range(o, o + NQB):
+                    v = X[j, c]
+                    for t in range(cnt):
+                        v -= X[j, nc + t] * L[nth_row(t, rc, rp), 1 + k]
+                    acc_cols[j, 1 + k] = v
+                c += 1
+            else:
+                for j in range(o, o + NQB):
+                    acc_cols[j, 1 + k] = 0.0
 
 
 @njit
@@ -247,7 +304,8 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):
     :func:`model_bodies.body_constraint_rows`): the system is solved by blocks, each block's
     products over its own coordinates and rows (the products with the zeros elsewhere are left
     out, not changed). The right-hand side carries one extra column per brake (unit brake
-    torque), for the brakes' friction problem (:func:`_brake_friction_torques`). Then
+    torque), for the brakes' friction problem (:func:`_brake_friction_torques`); a body's block
+    is solved for the columns of the brakes that act on it only. Then
     ``q += h u_new`` (symplectic Euler), the dependent coordinates are projected onto the
     constraints (if ``project``) and the multipliers mapped to the tread normal loads (N).
 
@@ -279,13 +337,12 @@ def _velocity_update(h, model, commands, state, work, D, Q, project):
     nw = Bq.shape[0]
     nb = model.body_mass.shape[0]
     n = NQB * nb
-    nr = 1 + nw            # right-hand sides: Q and one unit brake torque per wheelset
     X, L, acc_cols = work.X, work.lam, work.acc
-    if not _body_blocks_and_schur(h, model, work, D, Q, u, nr):
+    if not _body_blocks_and_schur(h, model, work, D, Q, u):
         return ST_NONFINITE
     if not constraint_block_solve(model, work.schur, L):
         return ST_NONFINITE
-    _accelerations(model, X, L, nr, acc_cols)
+    _accelerations(model, X, L, acc_cols)
     tau = work.tau
     _brake_friction_torques(h, u, Bq, acc_cols, commands.brake_torque, tau, work.delassus,
                             work.bvec)

@@ -48,7 +48,7 @@ MODEL_DATA_FIELDS = (
     'spring_preload',       # (ns,) vertical preload (compression carries the weight), N
     'spring_offset',        # (ns, 3) deflection at t = 0 (zero force beyond the preload), m
     'table_meta',           # (8,) grid of the contact table (ContactTable.meta)
-    'table_data',           # flat contact table, N_MODEL_FIELDS fields (model_table.py)
+    'table_data',           # contact table (n_y n_yaw 9, N_MODEL_FIELDS) (model_table.py)
 )
 
 COMMANDS_FIELDS = (
@@ -98,8 +98,9 @@ WORK_LAYOUT = (
     # projection's look-up at the end of a step is the next assembly's)
     ('tkey', ('nw', 3)),
     # storage of the velocity update (integrator._velocity_update): per body block the
-    # right-hand sides Q, one unit brake torque per wheelset, the body's own constraint rows
-    # (at most three: two contact constraints and a fixed pitch)
+    # right-hand sides Q, the unit torques of the brakes acting on the body (at most one per
+    # wheelset), the body's own constraint rows (at most three: two contact constraints and a
+    # fixed pitch)
     ('X', ('n', 'ncol')),
     ('blk', (6, 6)),
     ('schur', ('m', 'm')),
