@@ -2,17 +2,20 @@
 
 A compiled bundle is a numba StructRef with a namedtuple view for Python; these tests pin what
 the step relies on: the view and the compiled fields are the same arrays (an in-place change on
-either side is seen on the other), construction by position or name as for a namedtuple, and
-``_replace``. Without numba the bundles are the namedtuples themselves (test_jit_fallback runs
-whole simulations that way).
+either side is seen on the other), construction by position or name as for a namedtuple,
+``_replace``, and the lifetime of fields that compiled code does not count (``uncounted``):
+the Python side holds them. Without numba the bundles are the namedtuples themselves
+(test_jit_fallback runs whole simulations that way).
 """
+import gc
+
 import numpy as np
 import pytest
 
 from bogie_sim_ros.physics import Simulation
 from bogie_sim_ros.physics import model as mdl
 from bogie_sim_ros.physics._jit import JIT_ENABLED, njit
-from bogie_sim_ros.physics.bundle import ArrayBundle
+from bogie_sim_ros.physics.bundle import ArrayBundle, uncounted
 
 pytestmark = pytest.mark.skipif(not JIT_ENABLED, reason='compiled bundles need numba')
 
@@ -23,6 +26,21 @@ def _bump_brake_torque(commands, value):
     for i in range(commands.brake_torque.shape[0]):
         commands.brake_torque[i] += value
     return commands.brake_torque[0]
+
+
+@njit
+def _brake_torque_field(commands):
+    """Return the bundle's brake_torque field as compiled code reads it."""
+    return commands.brake_torque
+
+
+@njit
+def _write_through_uncounted(a, b):
+    """Write through uncounted views of a nested tuple; return the scalar passed through."""
+    views = uncounted((a, (b, 2.5)))
+    views[0][0] = 1.0
+    views[1][0][1] = 3.0
+    return views[1][1]
 
 
 def _commands(nw=2):
@@ -74,3 +92,28 @@ def test_a_simulation_runs_on_bundles():
     # 10 ms at the default initial_speed 25 m/s: 0.25 m forward (the state is written in
     # place by the compiled loop; 1 mm allows for the speed change of 10 ms of free rolling)
     assert abs(sim.state.q[mdl.IX] - x0 - 0.25) < 1e-3
+
+
+def test_a_field_returned_whole_is_the_python_array():
+    commands = _commands()
+    # an uncounted view keeps its parent: numba returns that numpy array, not a new one
+    assert _brake_torque_field(commands) is commands.brake_torque
+
+
+def test_the_bundle_keeps_its_arrays_alive():
+    # the arrays referenced by the bundle only: its fields in compiled code are views that
+    # do not count a reference, so the Python side must hold them
+    commands = mdl.Commands(brake_torque=np.full(2, 7.0), traction_torque=np.zeros(2),
+                            lateral_force=np.zeros(2), friction_coefficient=np.zeros((2, 2)),
+                            falling_friction=np.zeros((2, 2, 2)))
+    gc.collect()
+    junk = [np.full(2, -1.0) for _ in range(1000)]   # would reuse freed memory
+    assert _bump_brake_torque(commands, 1.0) == 8.0
+    assert len(junk) == 1000
+
+
+def test_uncounted_views_write_through_nested_tuples():
+    a, b = np.zeros(2), np.zeros(2)
+    assert _write_through_uncounted(a, b) == 2.5     # a scalar passes through unchanged
+    np.testing.assert_array_equal(a, [1.0, 0.0])
+    np.testing.assert_array_equal(b, [0.0, 3.0])

@@ -71,7 +71,7 @@ import math
 import numpy as np
 
 from ._jit import JIT_ENABLED, njit
-from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle, uncounted
 from .params import (
     MODEL_WHEELSETS,
     PARAMETERS,
@@ -330,7 +330,7 @@ if JIT_ENABLED:   # a bundle of arrays (bundle.py: one reference count per call,
 
     @njit
     def _new_adhesion_data(*arrays):
-        return AdhesionData(*arrays)
+        return AdhesionData(*uncounted(arrays))
 
     define_bundle(AdhesionData, AdhesionDataType, ADHESION_DATA_FIELDS, _new_adhesion_data)
 else:

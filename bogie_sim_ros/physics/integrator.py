@@ -26,7 +26,7 @@ import numpy as np
 
 from ._jit import JIT_ENABLED, njit
 from .adhesion import adhesion_after_step, adhesion_before_step
-from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle, uncounted
 from .linalg import solve_block
 from .model import (
     ISPIN,
@@ -573,7 +573,7 @@ if JIT_ENABLED:
 
     @njit
     def _new_step_args(*bundles):
-        return StepArgs(*bundles)
+        return StepArgs(*uncounted(bundles))
 
     define_bundle(StepArgs, StepArgsType, STEP_ARGS_FIELDS, _new_step_args)
 else:

@@ -10,7 +10,7 @@ from collections import namedtuple
 
 from . import contact_geometry as cg
 from ._jit import JIT_ENABLED, njit
-from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle, uncounted
 
 # --- coordinates of one body -------------------------------------------------------------
 NQB = 6
@@ -156,15 +156,15 @@ if JIT_ENABLED:
 
     @njit
     def _new_commands(*arrays):
-        return Commands(*arrays)
+        return Commands(*uncounted(arrays))
 
     @njit
     def _new_model_data(*arrays):
-        return ModelData(*arrays)
+        return ModelData(*uncounted(arrays))
 
     @njit
     def _new_work(*arrays):
-        return Work(*arrays)
+        return Work(*uncounted(arrays))
 
     define_bundle(ModelData, ModelDataType, MODEL_DATA_FIELDS, _new_model_data)
     define_bundle(Work, WorkType, WORK_FIELDS, _new_work)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ._jit import JIT_ENABLED, njit
 from .brake_actuator import S_AIR, S_PRESSURE, BrakeActuators, actuator_step
-from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle
+from .bundle import ArrayBundle, BundleType, define_bundle, namedtuple_bundle, uncounted
 from .speed_sensor import S_COUNT, S_OMEGA, SpeedSensors, sensor_step
 
 __all__ = ['Plant', 'PlantData', 'plant_after_step', 'plant_before_step']
@@ -38,7 +38,7 @@ if JIT_ENABLED:   # a bundle of arrays (bundle.py: one reference count per call,
 
     @njit
     def _new_plant_data(*arrays):
-        return PlantData(*arrays)
+        return PlantData(*uncounted(arrays))
 
     define_bundle(PlantData, PlantDataType, PLANT_DATA_FIELDS, _new_plant_data)
 else:
